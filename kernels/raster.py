@@ -1,4 +1,5 @@
-"""Taichi rasteriser for frames: disks into a supersampled id buffer, boundaries by analytic coverage.
+"""Taichi rasteriser for frames: disks into an id buffer (analytic edge coverage at 1x, or supersampled),
+boundaries by analytic coverage.
 
 Everything a frame depends on (disk positions and colours, boundary primitives, body poses, image size) is
 passed as ndarray data, so a new scene or resolution never recompiles a kernel.
@@ -8,6 +9,10 @@ owned by the caller, reused between frames; every kernel here leaves them cleare
 - ``sample_key`` (H*s * W*s,) int32: per sub-pixel sample, ``2*(particle+1) + interior``; ``atomic_max`` makes
   the highest particle index win at overlaps (deterministic) and, within one particle, interior beats the
   edge band, so a clump's outline is the outline of its pebble union.
+- ``pixel_key`` (H * W,) int32, the 1x path: ``inside << 30 | (particle+1) << 8 | fill_4bit << 4 |
+  coverage_4bit`` per pixel, from the analytic distance of the pixel centre to each disk's edge. The max
+  keeps the semantics of ``sample_key``: a disk covering the pixel centre beats a fringe, the highest particle
+  wins, and within one particle the interior beats the outline band (so clumps keep their union outline).
 - ``line_key`` (H * W,) int32: ``coverage_8bit << 20 | body``; the most-covering boundary wins a pixel.
 """
 
@@ -21,6 +26,16 @@ LINE_BODY_MASK = (1 << LINE_BODY_BITS) - 1
 PRIM_SEGMENT = 0
 PRIM_ARC = 1
 PRIM_COLUMNS = 9  # kind, then segment: ax ay bx by | arc: cx cy r u0x u0y u1x u1y gap_mode
+AA_OWNER_BITS = 22  # pixel_key holds particle + 1 in bits 8..29
+AA_OWNER_MASK = (1 << AA_OWNER_BITS) - 1
+AA_MAX_PARTICLES = AA_OWNER_MASK - 1
+AA_INSIDE = 1 << 30
+TILE_SHIFT = 4  # tiles of 16 x 16 pixels flag where the overlay (bit 0) and boundaries (bit 1) are
+TILE_OVERLAY = 1
+TILE_LINES = 2
+F32 = ti.f32  # literals in kernels: F32(0.5), not 0.5, which is f64 under default_fp=f64 and
+# turns f32 pixel math into f32 <-> f64 conversions (measured: the 1x disk pass 30 % slower)
+RGB = ti.types.vector(3, ti.f32)  # colours inside kernels (f32 whatever the default precision)
 
 
 CHUNK = 512  # Taichi's CPU backend hands a parallel loop to its threads in chunks of (at least) 512 iterations
@@ -46,6 +61,65 @@ def _work_item(i: ti.i32, lanes: ti.i32) -> ti.i32:
     (chunk c takes items c, c + lanes, c + 2 lanes, ...) hands every thread the same share of every part of
     the image. On a GPU it is just a loop with a few idle iterations."""
     return (i % CHUNK) * lanes + i // CHUNK
+
+
+@ti.kernel
+def bucket_pebbles(
+    live: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (P,) pebbles to draw
+    position: ti.types.ndarray(dtype=ti.f64, ndim=2),  # (N,2) world, metres
+    radius: ti.types.ndarray(dtype=ti.f64, ndim=1),  # (N,) metres
+    pebble_owner: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (N,) particle of each pebble
+    xmin: ti.f64,
+    ymax: ti.f64,
+    to_samples: ti.f64,  # samples per metre
+    min_radius: ti.f32,  # samples: tiny seeds stay visible
+    strip_rows: ti.i32,
+    span: ti.i32,  # most strips one pebble reaches
+    count: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (S+1,) scratch
+    center: ti.types.ndarray(dtype=ti.f32, ndim=2),  # (P,2) out: sample units, y down, grouped by strip
+    out_radius: ti.types.ndarray(dtype=ti.f32, ndim=1),  # (P,) out
+    owner: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (P,) out
+    strip_first: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (S,) out: strip j draws first[j]..last[j]-1
+    strip_last: ti.types.ndarray(dtype=ti.i32, ndim=1),
+):
+    """Counting sort of the pebbles by the first strip they reach (serial: a few passes over P, about 0.1 ms
+    for 20k, where the same in NumPy took ~1 ms; the order is stable, so frames are reproducible). Strip j
+    then draws the buckets j - span + 1 .. j, every pebble that reaches it."""
+    strips = strip_first.shape[0]
+    ti.loop_config(serialize=True)
+    for b in range(strips + 1):
+        count[b] = 0
+    ti.loop_config(serialize=True)
+    for k in range(live.shape[0]):
+        count[_first_strip(live[k], position, radius, ymax, to_samples, min_radius, strip_rows, strips)] += 1
+    total = 0
+    ti.loop_config(serialize=True)
+    for b in range(strips):  # count -> start of each bucket
+        n = count[b]
+        count[b] = total
+        total += n
+    count[strips] = total
+    ti.loop_config(serialize=True)
+    for j in range(strips):
+        strip_first[j] = count[ti.max(j - span + 1, 0)]
+        strip_last[j] = count[j + 1]
+    ti.loop_config(serialize=True)
+    for k in range(live.shape[0]):
+        p = live[k]
+        b = _first_strip(p, position, radius, ymax, to_samples, min_radius, strip_rows, strips)
+        slot = count[b]
+        count[b] = slot + 1
+        center[slot, 0] = ti.cast((position[p, 0] - xmin) * to_samples, ti.f32)
+        center[slot, 1] = ti.cast((ymax - position[p, 1]) * to_samples, ti.f32)
+        out_radius[slot] = ti.max(ti.cast(radius[p] * to_samples, ti.f32), min_radius)
+        owner[slot] = pebble_owner[p]
+
+
+@ti.func
+def _first_strip(p: ti.i32, position: ti.template(), radius: ti.template(), ymax: ti.f64, to_samples: ti.f64,
+                 min_radius: ti.f32, strip_rows: ti.i32, strips: ti.i32) -> ti.i32:
+    top = (ymax - position[p, 1]) * to_samples - ti.max(radius[p] * to_samples, ti.cast(min_radius, ti.f64)) - 1.0
+    return ti.cast(ti.min(ti.max(ti.floor(top / strip_rows), 0.0), strips - 1.0), ti.i32)
 
 
 @ti.kernel
@@ -81,26 +155,26 @@ def _draw_strip(center: ti.template(), radius: ti.template(), owner: ti.template
         cx = center[p, 0]
         cy = center[p, 1]
         r = radius[p]
-        r_inner = ti.max(r - edge_band, 0.0)
+        r_inner = ti.max(r - edge_band, F32(0.0))
         y0 = ti.max(ti.cast(ti.floor(cy - r), ti.i32), row_lo)
         y1 = ti.min(ti.cast(ti.ceil(cy + r), ti.i32), row_hi)
         base = 2 * (owner[p] + 1)
         for y in range(y0, y1 + 1):
-            dy = ti.cast(y, ti.f32) + 0.5 - cy
+            dy = ti.cast(y, ti.f32) + F32(0.5) - cy
             chord2 = r * r - dy * dy
-            if chord2 >= 0.0:
+            if chord2 >= F32(0.0):
                 # the samples x + 0.5 within the half chord of cx are inside
                 half = ti.sqrt(chord2)
-                x0 = ti.max(ti.cast(ti.ceil(cx - half - 0.5), ti.i32), 0)
-                x1 = ti.min(ti.cast(ti.floor(cx + half - 0.5), ti.i32), width - 1)
+                x0 = ti.max(ti.cast(ti.ceil(cx - half - F32(0.5)), ti.i32), 0)
+                x1 = ti.min(ti.cast(ti.floor(cx + half - F32(0.5)), ti.i32), width - 1)
                 # interior samples lie within the inner half chord; the rest of the span is outline
                 inner2 = r_inner * r_inner - dy * dy
                 i0 = x1 + 1
                 i1 = x1
-                if inner2 >= 0.0:
+                if inner2 >= F32(0.0):
                     inner_half = ti.sqrt(inner2)
-                    i0 = ti.max(ti.cast(ti.ceil(cx - inner_half - 0.5), ti.i32), x0)
-                    i1 = ti.min(ti.cast(ti.floor(cx + inner_half - 0.5), ti.i32), x1)
+                    i0 = ti.max(ti.cast(ti.ceil(cx - inner_half - F32(0.5)), ti.i32), x0)
+                    i1 = ti.min(ti.cast(ti.floor(cx + inner_half - F32(0.5)), ti.i32), x1)
                 row = y * width
                 for x in range(x0, x1 + 1):
                     key = base
@@ -109,14 +183,89 @@ def _draw_strip(center: ti.template(), radius: ti.template(), owner: ti.template
                     sample_key[row + x] = ti.max(sample_key[row + x], key)
 
 
+@ti.kernel
+def rasterise_disks_aa(
+    center: ti.types.ndarray(dtype=ti.f32, ndim=2),  # (P,2) in pixels, y down, grouped by strip
+    radius: ti.types.ndarray(dtype=ti.f32, ndim=1),  # (P,) in pixels
+    owner: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (P,) particle index (higher is drawn on top)
+    strip_first: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (S,) strip j draws pebbles first[j]..last[j]-1
+    strip_last: ti.types.ndarray(dtype=ti.i32, ndim=1),
+    strip_rows: ti.i32,  # pixel rows per strip
+    edge_band: ti.f32,  # width of the outline band, pixels
+    width: ti.i32,
+    height: ti.i32,
+    lanes: ti.i32,  # see _work_item
+    pixel_key: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (height*width,) row-major
+):
+    """The 1x path: one key per pixel with the disk's coverage of that pixel, clamp(r + 1/2 - distance),
+    and how much of it is fill rather than outline, both in 16 levels (a 2x2 supersample has 5). Strips are
+    owned by one thread each, as in ``rasterise_disks``, so the max needs no atomics."""
+    for i in range(CHUNK * lanes):
+        strip = _work_item(i, lanes)
+        while strip < strip_first.shape[0]:
+            _draw_strip_aa(center, radius, owner, strip_first[strip], strip_last[strip], strip * strip_rows,
+                           ti.min(strip * strip_rows + strip_rows, height) - 1, edge_band, width, pixel_key)
+            strip += CHUNK * lanes
+
+
+@ti.func
+def _draw_strip_aa(center: ti.template(), radius: ti.template(), owner: ti.template(), first: ti.i32,
+                   last: ti.i32, row_lo: ti.i32, row_hi: ti.i32, edge_band: ti.f32, width: ti.i32,
+                   pixel_key: ti.template()):
+    for p in range(first, last):
+        cx = center[p, 0]
+        cy = center[p, 1]
+        r = radius[p]
+        reach = r + F32(0.5)  # pixels whose centre is nearer than this are (partly) covered
+        inner = r - edge_band  # inner edge of the outline band
+        solid = inner - F32(0.5)  # pixels nearer than this are all fill, fully covered
+        y0 = ti.max(ti.cast(ti.floor(cy - reach), ti.i32), row_lo)
+        y1 = ti.min(ti.cast(ti.ceil(cy + reach), ti.i32), row_hi)
+        base = (owner[p] + 1) << 8
+        full = AA_INSIDE | base | 0xFF
+        for y in range(y0, y1 + 1):
+            dy = ti.cast(y, ti.f32) + F32(0.5) - cy
+            chord2 = reach * reach - dy * dy
+            if chord2 > F32(0.0):
+                half = ti.sqrt(chord2)
+                x0 = ti.max(ti.cast(ti.ceil(cx - half - F32(0.5)), ti.i32), 0)
+                x1 = ti.min(ti.cast(ti.floor(cx + half - F32(0.5)), ti.i32), width - 1)
+                # the solid span [s0, s1] takes ``full``; only the rims on either side need a distance
+                s0 = x1 + 1
+                s1 = x1
+                solid2 = solid * solid - dy * dy
+                if solid > F32(0.0) and solid2 >= F32(0.0):
+                    solid_half = ti.sqrt(solid2)
+                    s0 = ti.max(ti.cast(ti.ceil(cx - solid_half - F32(0.5)), ti.i32), x0)
+                    s1 = ti.min(ti.cast(ti.floor(cx + solid_half - F32(0.5)), ti.i32), x1)
+                row = y * width
+                for x in range(x0, s0):
+                    _rim_pixel(pixel_key, row + x, ti.cast(x, ti.f32) + F32(0.5) - cx, dy, r, reach, inner, base)
+                for x in range(s0, s1 + 1):
+                    pixel_key[row + x] = ti.max(pixel_key[row + x], full)
+                for x in range(ti.max(s1 + 1, s0), x1 + 1):
+                    _rim_pixel(pixel_key, row + x, ti.cast(x, ti.f32) + F32(0.5) - cx, dy, r, reach, inner, base)
+
+
+@ti.func
+def _rim_pixel(pixel_key: ti.template(), at: ti.i32, dx: ti.f32, dy: ti.f32, r: ti.f32, reach: ti.f32,
+               inner: ti.f32, base: ti.i32):
+    """A pixel on a disk's rim: coverage and fill in 16 levels from the distance of its centre (branch-free)."""
+    distance = ti.sqrt(dx * dx + dy * dy)
+    cover = ti.cast(ti.min(ti.max(reach - distance, F32(0.0)), F32(1.0)) * F32(15.0) + F32(0.5), ti.i32)
+    fill = ti.cast(ti.min(ti.max(inner + F32(0.5) - distance, F32(0.0)), F32(1.0)) * F32(15.0) + F32(0.5), ti.i32)
+    key = base | (fill << 4) | cover | ti.select(distance <= r, AA_INSIDE, 0)
+    pixel_key[at] = ti.max(pixel_key[at], ti.select(cover > 0, key, 0))
+
+
 @ti.func
 def _segment_distance(px: ti.f32, py: ti.f32, ax: ti.f32, ay: ti.f32, bx: ti.f32, by: ti.f32) -> ti.f32:
     ex = bx - ax
     ey = by - ay
     length2 = ex * ex + ey * ey
-    along = 0.0
-    if length2 > 0.0:
-        along = ti.min(ti.max(((px - ax) * ex + (py - ay) * ey) / length2, 0.0), 1.0)
+    along = F32(0.0)
+    if length2 > F32(0.0):
+        along = ti.min(ti.max(((px - ax) * ex + (py - ay) * ey) / length2, F32(0.0)), F32(1.0))
     qx = ax + along * ex - px
     qy = ay + along * ey - py
     return ti.sqrt(qx * qx + qy * qy)
@@ -139,14 +288,14 @@ def _arc_distance(px: ti.f32, py: ti.f32, prim: ti.template(), k: ti.i32) -> ti.
     mode = ti.cast(prim[k, 8], ti.i32)
     vx = px - cx
     vy = py - cy
-    after_start = u0x * vy - u0y * vx >= 0.0
-    before_end = vx * u1y - vy * u1x >= 0.0
+    after_start = u0x * vy - u0y * vx >= F32(0.0)
+    before_end = vx * u1y - vy * u1x >= F32(0.0)
     on_span = True
     if mode == 0:
         on_span = after_start and before_end
     elif mode == 1:
         on_span = after_start or before_end
-    distance = 0.0
+    distance = F32(0.0)
     if on_span:
         distance = ti.abs(ti.sqrt(vx * vx + vy * vy) - r)
     else:
@@ -172,6 +321,8 @@ def rasterise_boundaries(
     height: ti.i32,
     lanes: ti.i32,  # see _work_item
     line_key: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (height*width,) row-major
+    tiles: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (tiles_y*tiles_x,) gets TILE_LINES where a piece may draw
+    tiles_x: ti.i32,
 ):
     """Long primitives are split into short pieces (on the host) only to bound the pixels visited; each
     pixel's coverage is measured against the whole exact primitive, so piece joins are seamless."""
@@ -182,7 +333,7 @@ def rasterise_boundaries(
         q = _work_item(i, lanes)
         while q < piece_prim.shape[0]:
             _draw_piece(piece_prim, piece_center, piece_reach, prim, prim_body, body_pose, xmin, ymax, scale,
-                        half_width, width, height, line_key, q)
+                        half_width, width, height, line_key, tiles, tiles_x, q)
             q += CHUNK * lanes
 
 
@@ -190,7 +341,7 @@ def rasterise_boundaries(
 def _draw_piece(piece_prim: ti.template(), piece_center: ti.template(), piece_reach: ti.template(),
                 prim: ti.template(), prim_body: ti.template(), body_pose: ti.template(), xmin: ti.f32,
                 ymax: ti.f32, scale: ti.f32, half_width: ti.f32, width: ti.i32, height: ti.i32,
-                line_key: ti.template(), q: ti.i32):
+                line_key: ti.template(), tiles: ti.template(), tiles_x: ti.i32, q: ti.i32):
     k = piece_prim[q]
     b = prim_body[k]
     c = body_pose[b, 0]
@@ -203,31 +354,34 @@ def _draw_piece(piece_prim: ti.template(), piece_center: ti.template(), piece_re
     wy = s * bx + c * by + ty
     cpx = (wx - xmin) * scale
     cpy = (ymax - wy) * scale
-    reach = piece_reach[q] * scale + half_width + 1.0
+    reach = piece_reach[q] * scale + half_width + F32(1.0)
     x0 = ti.max(ti.cast(ti.floor(cpx - reach), ti.i32), 0)
     x1 = ti.min(ti.cast(ti.ceil(cpx + reach), ti.i32), width - 1)
     y0 = ti.max(ti.cast(ti.floor(cpy - reach), ti.i32), 0)
     y1 = ti.min(ti.cast(ti.ceil(cpy + reach), ti.i32), height - 1)
+    for tile_y in range(y0 >> TILE_SHIFT, (y1 >> TILE_SHIFT) + 1):
+        for tile_x in range(x0 >> TILE_SHIFT, (x1 >> TILE_SHIFT) + 1):
+            ti.atomic_or(tiles[tile_y * tiles_x + tile_x], TILE_LINES)
     for y in range(y0, y1 + 1):
         for x in range(x0, x1 + 1):
             # pixel centre -> world -> body frame (inverse pose)
-            pwx = xmin + (ti.cast(x, ti.f32) + 0.5) / scale - tx
-            pwy = ymax - (ti.cast(y, ti.f32) + 0.5) / scale - ty
+            pwx = xmin + (ti.cast(x, ti.f32) + F32(0.5)) / scale - tx
+            pwy = ymax - (ti.cast(y, ti.f32) + F32(0.5)) / scale - ty
             px = c * pwx + s * pwy
             py = -s * pwx + c * pwy
-            distance = 0.0
+            distance = F32(0.0)
             if ti.cast(prim[k, 0], ti.i32) == PRIM_SEGMENT:
                 distance = _segment_distance(px, py, prim[k, 1], prim[k, 2], prim[k, 3], prim[k, 4])
             else:
                 distance = _arc_distance(px, py, prim, k)
-            coverage = ti.min(ti.max(half_width + 0.5 - distance * scale, 0.0), 1.0)
-            level = ti.cast(coverage * 255.0 + 0.5, ti.i32)
+            coverage = ti.min(ti.max(half_width + F32(0.5) - distance * scale, F32(0.0)), F32(1.0))
+            level = ti.cast(coverage * F32(255.0) + F32(0.5), ti.i32)
             if level > 0:
                 ti.atomic_max(line_key[y * width + x], (level << LINE_BODY_BITS) | b)
 
 
 @ti.func
-def _unpack_rgb(packed: ti.u32) -> ti.math.vec3:
+def _unpack_rgb(packed: ti.u32) -> RGB:
     return ti.Vector(
         [ti.cast(packed & 0xFF, ti.f32), ti.cast((packed >> 8) & 0xFF, ti.f32),
          ti.cast((packed >> 16) & 0xFF, ti.f32)], dt=ti.f32,
@@ -279,20 +433,123 @@ def _resolve_row(sample_key: ti.template(), line_key: ti.template(), key_color: 
         rgb = ti.Vector(
             [ti.cast(acc & 0xFFFF, ti.f32), ti.cast((acc >> 16) & 0xFFFF, ti.f32),
              ti.cast((acc >> 32) & 0xFFFF, ti.f32)], dt=ti.f32,
-        ) * (1.0 / count)
+        ) * (F32(1.0) / count)
         pixel = y * width + x
+        _write_rgb(image, pixel, _composite(rgb, pixel, TILE_LINES | TILE_OVERLAY, line_key, body_color, overlay))
+
+
+@ti.func
+def _composite(particles: RGB, pixel: ti.i32, flags: ti.i32, line_key: ti.template(), body_color: ti.template(),
+               overlay: ti.template()) -> ti.u32:
+    """Blend the boundaries and the overlay over a pixel's particle colour; packed RGB. Clears its line key.
+    ``flags`` (TILE_LINES | TILE_OVERLAY) says which of the two buffers can be non-zero here."""
+    rgb = particles
+    lk = 0
+    if flags & TILE_LINES:
         lk = line_key[pixel]
-        if lk != 0:
-            line_key[pixel] = 0
-            coverage = ti.cast(lk >> LINE_BODY_BITS, ti.f32) / 255.0
-            wall = _unpack_rgb(body_color[lk & LINE_BODY_MASK])
-            rgb = rgb * (1.0 - coverage) + wall * coverage
+    if lk != 0:
+        line_key[pixel] = 0
+        coverage = ti.cast(lk >> LINE_BODY_BITS, ti.f32) * F32(1.0 / 255.0)
+        wall = _unpack_rgb(body_color[lk & LINE_BODY_MASK])
+        rgb = rgb * (F32(1.0) - coverage) + wall * coverage
+    layer = ti.u32(0)
+    if flags & TILE_OVERLAY:
         layer = overlay[pixel]
-        if layer != 0:
-            alpha = ti.cast(layer >> 24, ti.f32) / 255.0
-            rgb = rgb * (1.0 - alpha) + _unpack_rgb(layer)
-        for ch in ti.static(range(3)):
-            image[pixel * 3 + ch] = ti.cast(ti.min(rgb[ch] + 0.5, 255.0), ti.u8)
+    if layer != 0:
+        alpha = ti.cast(layer >> 24, ti.f32) * F32(1.0 / 255.0)
+        rgb = rgb * (F32(1.0) - alpha) + _unpack_rgb(layer)
+    packed = ti.u32(0)
+    for ch in ti.static(range(3)):
+        packed |= ti.cast(ti.min(rgb[ch] + F32(0.5), F32(255.0)), ti.u32) << (8 * ch)
+    return packed
+
+
+@ti.func
+def _write_rgb(image: ti.template(), pixel: ti.i32, packed: ti.u32):
+    for ch in ti.static(range(3)):
+        image[pixel * 3 + ch] = ti.cast((packed >> (8 * ch)) & 0xFF, ti.u8)
+
+
+@ti.kernel
+def resolve_aa(
+    pixel_key: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (H*W,) from rasterise_disks_aa
+    line_key: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (H*W,)
+    fill_color: ti.types.ndarray(dtype=ti.u32, ndim=1),  # (P+1,) packed 0x00BBGGRR; [0] is the background
+    outline_color: ti.types.ndarray(dtype=ti.u32, ndim=1),  # (P+1,)
+    body_color: ti.types.ndarray(dtype=ti.u32, ndim=1),  # (B,) packed 0x00BBGGRR
+    overlay: ti.types.ndarray(dtype=ti.u32, ndim=1),  # (H*W,) premultiplied RGBA packed 0xAABBGGRR
+    width: ti.i32,
+    height: ti.i32,
+    lanes: ti.i32,  # see _work_item
+    image: ti.types.ndarray(dtype=ti.u8, ndim=1),  # (H*W*3,) RGB output
+    want_yuv: ti.i32,  # 1: also write ``yuv`` (width and height even)
+    yuv: ti.types.ndarray(dtype=ti.u8, ndim=1),  # (H*W*3/2,) yuv420p output, as rgb_to_yuv420 would make it
+    tiles: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (tiles_y*tiles_x,) TILE_* flags: the other pixels skip
+    tiles_x: ti.i32,  # the line and overlay buffers (memory traffic is most of this kernel's time)
+):
+    """The 1x resolve: a pixel is its particle's outline-to-fill mix, blended over the background by the
+    particle's coverage; then boundaries and overlay. Clears both key buffers.
+
+    Works on 2x2 blocks so that, for a video, the same pass also writes the frame as yuv420p (bit-identical
+    to ``rgb_to_yuv420`` of the RGB image): the encoder's input costs no second pass over the frame."""
+    background = fill_color[0]
+    half_w = width // 2
+    u_base = width * height
+    v_base = u_base + half_w * (height // 2)
+    for i in range(CHUNK * lanes):  # pairs of rows in parallel, interleaved over the threads (see _work_item)
+        by = _work_item(i, lanes)
+        while by < (height + 1) // 2:
+            for dy in ti.static(range(2)):
+                y = 2 * by + dy
+                if y < height:
+                    tile_row = (y >> TILE_SHIFT) * tiles_x
+                    for x in range(width):
+                        pixel = y * width + x
+                        packed = _aa_pixel(pixel_key, line_key, fill_color, outline_color, body_color, overlay,
+                                           background, pixel, tiles[tile_row + (x >> TILE_SHIFT)])
+                        _write_rgb(image, pixel, packed)
+                        if want_yuv:
+                            yuv[pixel] = ti.cast(_luma(ti.cast(packed & 0xFF, ti.i32),
+                                                       ti.cast((packed >> 8) & 0xFF, ti.i32),
+                                                       ti.cast((packed >> 16) & 0xFF, ti.i32)), ti.u8)
+            if want_yuv:  # chroma of the pair, from the two RGB rows just written (still in cache)
+                _chroma_row_pair(image, width, half_w, u_base, v_base, yuv, by)
+            by += CHUNK * lanes
+
+
+@ti.func
+def _aa_pixel(pixel_key: ti.template(), line_key: ti.template(), fill_color: ti.template(),
+              outline_color: ti.template(), body_color: ti.template(), overlay: ti.template(), background: ti.u32,
+              pixel: ti.i32, flags: ti.i32) -> ti.u32:
+    key = pixel_key[pixel]
+    packed = background
+    if key != 0:
+        pixel_key[pixel] = 0
+    if flags == 0 and (key == 0 or (key & 0xFF) == 0xFF):
+        # most pixels: background, or deep inside a particle, with no wall or overlay on top
+        if key != 0:
+            packed = fill_color[(key >> 8) & AA_OWNER_MASK]
+    else:
+        rgb = _unpack_rgb(background)
+        if key != 0:
+            who = (key >> 8) & AA_OWNER_MASK
+            fill = ti.cast((key >> 4) & 15, ti.f32) * F32(1.0 / 15.0)
+            cover = ti.cast(key & 15, ti.f32) * F32(1.0 / 15.0)
+            outline = _unpack_rgb(outline_color[who])
+            color = outline + (_unpack_rgb(fill_color[who]) - outline) * fill
+            rgb = rgb + (color - rgb) * cover
+        packed = _composite(rgb, pixel, flags, line_key, body_color, overlay)
+    return packed
+
+
+@ti.func
+def _luma(r: ti.i32, g: ti.i32, b: ti.i32) -> ti.i32:
+    return (66 * r + 129 * g + 25 * b + 128 + 4096) >> 8
+
+
+@ti.func
+def _chroma(four_pixel_sum: ti.i32) -> ti.i32:
+    return ti.min(ti.max((four_pixel_sum + 512 + 131072) >> 10, 0), 255)
 
 
 @ti.kernel
@@ -318,6 +575,18 @@ def rgb_to_yuv420(
 @ti.func
 def _yuv_row_pair(image: ti.template(), width: ti.i32, half_w: ti.i32, u_base: ti.i32, v_base: ti.i32,
                   out: ti.template(), by: ti.i32):
+    for dy in ti.static(range(2)):
+        for x in range(width):
+            pixel = (2 * by + dy) * width + x
+            out[pixel] = ti.cast(_luma(ti.cast(image[3 * pixel], ti.i32), ti.cast(image[3 * pixel + 1], ti.i32),
+                                       ti.cast(image[3 * pixel + 2], ti.i32)), ti.u8)
+    _chroma_row_pair(image, width, half_w, u_base, v_base, out, by)
+
+
+@ti.func
+def _chroma_row_pair(image: ti.template(), width: ti.i32, half_w: ti.i32, u_base: ti.i32, v_base: ti.i32,
+                     out: ti.template(), by: ti.i32):
+    """U and V of one pair of rows: each averages a 2x2 block of the RGB image."""
     for bx in range(half_w):
         su = 0
         sv = 0
@@ -327,9 +596,8 @@ def _yuv_row_pair(image: ti.template(), width: ti.i32, half_w: ti.i32, u_base: t
                 r = ti.cast(image[3 * pixel], ti.i32)
                 g = ti.cast(image[3 * pixel + 1], ti.i32)
                 b = ti.cast(image[3 * pixel + 2], ti.i32)
-                out[pixel] = ti.cast((66 * r + 129 * g + 25 * b + 128 + 4096) >> 8, ti.u8)
                 su += -38 * r - 74 * g + 112 * b
                 sv += 112 * r - 94 * g - 18 * b
         chroma = by * half_w + bx
-        out[u_base + chroma] = ti.cast(ti.min(ti.max((su + 512 + 131072) >> 10, 0), 255), ti.u8)
-        out[v_base + chroma] = ti.cast(ti.min(ti.max((sv + 512 + 131072) >> 10, 0), 255), ti.u8)
+        out[u_base + chroma] = ti.cast(_chroma(su), ti.u8)
+        out[v_base + chroma] = ti.cast(_chroma(sv), ti.u8)

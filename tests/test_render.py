@@ -42,8 +42,9 @@ def close_to(color, expected, tolerance: int = 12) -> bool:
     return bool(np.all(np.abs(np.asarray(color, dtype=int) - np.asarray(expected, dtype=int)) <= tolerance))
 
 
-def test_known_scene_places_disks_and_boundaries_where_expected():
-    frame = renderer()
+@pytest.mark.parametrize("supersample", [1, 2])
+def test_known_scene_places_disks_and_boundaries_where_expected(supersample):
+    frame = renderer(supersample=supersample)
     snap = disks_snapshot([(0.0, 8 * MM)], 3 * MM, bodies=floor_and_ring(), metrics={})
     image = frame.render(snap)
     assert image.shape == (240, 320, 3) and image.dtype == np.uint8
@@ -62,8 +63,9 @@ def test_known_scene_places_disks_and_boundaries_where_expected():
     assert close_to(pixel(image, frame, 0.0, -12 * MM), BACKGROUND, 2)  # inside the ring, off the disk
 
 
-def test_lines_are_antialiased_and_at_least_two_pixels_wide():
-    frame = renderer()
+@pytest.mark.parametrize("supersample", [1, 2])
+def test_lines_are_antialiased_and_at_least_two_pixels_wide(supersample):
+    frame = renderer(supersample=supersample)
     image = frame.render(disks_snapshot(np.zeros((0, 2)), 1 * MM, bodies=floor_and_ring()))
     column = int(frame.world_to_pixel(10 * MM, 0.0)[0])
     profile = image[190:210, column].astype(int)
@@ -100,7 +102,8 @@ def test_color_by_speed_differs_from_material_and_shows_a_color_bar():
     assert (np.abs(right_edge - np.asarray(BACKGROUND)).sum(axis=2) > 60).sum() > 200  # the colour bar
 
 
-def test_clump_is_one_filled_union_with_outline_and_dead_particles_are_hidden():
+@pytest.mark.parametrize("supersample", [1, 2])
+def test_clump_is_one_filled_union_with_outline_and_dead_particles_are_hidden(supersample):
     offsets = np.array([(-3 * MM, 0.0), (3 * MM, 0.0)])
     snap = Snapshot(
         time=0.0, step=0,
@@ -109,7 +112,7 @@ def test_clump_is_one_filled_union_with_outline_and_dead_particles_are_hidden():
         particle_velocity=np.zeros((2, 2)), particle_angle=np.zeros(2), particle_material=np.array([1, 0]),
         particle_peak_force=np.zeros(2), alive=np.array([True, False]), bodies=[], metrics={},
     )
-    frame = renderer()
+    frame = renderer(supersample=supersample)
     image = frame.render(snap)
     fill = MATERIAL_PALETTE[1]
     # the pebbles overlap around x = 0: inside the union there is no outline, only fill
@@ -148,13 +151,86 @@ def test_auto_view_fits_bodies_and_stays_fixed():
 def test_new_scene_and_size_do_not_recompile_kernels():
     from kernels import raster
 
-    kernels = (raster.rasterise_disks, raster.rasterise_boundaries, raster.resolve)
+    kernels = (raster.bucket_pebbles, raster.rasterise_disks_aa, raster.rasterise_boundaries, raster.resolve_aa)
     renderer().render(disks_snapshot([(0.0, 0.0)], MM, bodies=floor_and_ring()))
     before = [len(k._primal.compiled_kernels) for k in kernels]
     rng = np.random.default_rng(1)
     other = disks_snapshot(rng.uniform(-0.02, 0.02, (500, 2)), 0.7 * MM, bodies=floor_and_ring()[::-1], time=0.3)
     renderer(resolution=(200, 120)).render(other)
     assert [len(k._primal.compiled_kernels) for k in kernels] == before
+
+
+def test_analytic_edges_cover_each_disk_by_its_area_and_keep_the_top_particle():
+    from kernels import raster
+
+    width = height = 40
+    center = np.array([[12.3, 14.6], [21.0, 14.6]], dtype=np.float32)  # overlapping, particle 1 on top
+    radius = np.array([6.2, 4.0], dtype=np.float32)
+    owner = np.array([0, 1], dtype=np.int32)
+    key = np.zeros(width * height, dtype=np.int32)
+    args = (np.array([0], np.int32), np.array([2], np.int32), height, 0.8, width, height, raster.lanes(), key)
+    raster.rasterise_disks_aa(center[:1], radius[:1], owner[:1], np.array([0], np.int32), np.array([1], np.int32),
+                              *args[2:])
+    cover = (key & 15) / 15.0
+    assert cover.sum() == pytest.approx(math.pi * 6.2**2, rel=0.02)  # coverage integrates to the area
+    assert np.any((cover > 0.1) & (cover < 0.9))  # a soft rim, not a hard edge
+    ys, xs = np.divmod(np.arange(width * height), width)
+    distance = np.hypot(xs + 0.5 - 12.3, ys + 0.5 - 14.6)
+    inside = (key & raster.AA_INSIDE) != 0
+    assert np.array_equal(inside, distance <= 6.2)
+    fill = ((key >> 4) & 15)[distance < 6.2 - 0.8 - 0.5]
+    assert np.all(fill == 15)  # interior: all fill; the outline band lies at the rim
+    key[:] = 0
+    raster.rasterise_disks_aa(center, radius, owner, *args)
+    who = ((key >> 8) & raster.AA_OWNER_MASK) - 1
+    both = (distance <= 6.2) & (np.hypot(xs + 0.5 - 21.0, ys + 0.5 - 14.6) <= 4.0)
+    assert both.any() and np.all(who[both] == 1)  # where both cover the pixel centre, the higher index wins
+
+
+def test_pebbles_are_bucketed_into_every_strip_they_reach():
+    from kernels import raster
+
+    rng = np.random.default_rng(5)
+    n, rows, strip_rows, scale = 400, 96, 16, 100.0  # samples per metre
+    position = np.column_stack([rng.uniform(0.0, 1.2, n), rng.uniform(-0.2, 1.2, n)])  # some off-frame
+    radius = rng.uniform(0.001, 0.03, n)
+    owner = np.arange(n, dtype=np.int32)
+    live = np.flatnonzero(rng.random(n) < 0.9).astype(np.int32)
+    strips = rows // strip_rows
+    reach = radius.max() * scale + 1.0
+    span = int(math.ceil(2 * reach / strip_rows)) + 1
+    center = np.empty((live.size, 2), np.float32)
+    out_radius = np.empty(live.size, np.float32)
+    out_owner = np.empty(live.size, np.int32)
+    first, last = np.empty(strips, np.int32), np.empty(strips, np.int32)
+    raster.bucket_pebbles(live, position, radius, owner, 0.0, 0.96, scale, 0.5, strip_rows, span,
+                          np.empty(strips + 1, np.int32), center, out_radius, out_owner, first, last)
+    assert sorted(out_owner) == sorted(live)  # each live pebble once, nothing else
+    sample_y = (0.96 - position[:, 1]) * scale
+    for j in range(strips):
+        drawn = set(out_owner[first[j]:last[j]])
+        lo, hi = j * strip_rows, (j + 1) * strip_rows
+        reaching = {p for p in live if sample_y[p] + radius[p] * scale + 1 > lo and sample_y[p] - radius[p] * scale - 1 < hi}
+        assert reaching <= drawn, j
+    k = np.searchsorted(live, out_owner)
+    assert np.allclose(center[:, 1], sample_y[live][k], atol=1e-3)
+
+
+def test_fused_yuv420_equals_converting_the_rgb_frame():
+    from kernels import raster
+
+    frame = renderer(resolution=(320, 240))
+    assert frame.writes_yuv420 and not renderer(supersample=2).writes_yuv420
+    snap = disks_snapshot(np.random.default_rng(2).uniform(-0.03, 0.03, (300, 2)), 1.2 * MM,
+                          bodies=floor_and_ring(), metrics={"released": "3"})
+    fused = np.zeros(320 * 240 * 3 // 2, dtype=np.uint8)
+    image = frame.render(snap, yuv420=fused)
+    separate = np.zeros_like(fused)
+    raster.rgb_to_yuv420(image.reshape(-1), 320, 240, raster.lanes(), separate)
+    assert np.array_equal(fused, separate)
+    assert np.array_equal(image, frame.render(snap))  # and the RGB frame is the same either way
+    with pytest.raises(UserError, match="yuv420p"):
+        renderer(supersample=2).render(snap, yuv420=fused)
 
 
 def test_bad_options_are_reported():
@@ -203,6 +279,25 @@ def test_yuv420_conversion_matches_bt601_limited_range():
     assert np.abs(planes[1].reshape(height // 2, width // 2) - block(u)).max() <= 1.0
     assert np.abs(planes[2].reshape(height // 2, width // 2) - block(v)).max() <= 1.0
     assert planes[0][0] == 235 and planes[0][2] == 16 and planes[1][0] == planes[2][0] == 128
+
+
+def test_encoder_dying_mid_video_is_reported_and_the_partial_file_removed(tmp_path):
+    class DeadPipe:
+        def send(self, _):
+            raise BrokenPipeError("[Errno 32] Broken pipe")
+
+        def close(self):
+            pass
+
+    frame = renderer(resolution=(320, 240))
+    snaps = moving_snapshots(8)
+    with pytest.raises(UserError, match="ffmpeg stopped"):
+        with VideoWriter(tmp_path / "dies.mp4", fps=10) as video:
+            video.append_snapshot(frame, snaps[0])
+            video._pipe._sink = DeadPipe()  # the encoder goes away after the first frame
+            for snap in snaps[1:]:
+                video.append_snapshot(frame, snap)
+    assert not (tmp_path / "dies.mp4").exists() and not list(tmp_path.glob(".*partial*"))
 
 
 def test_video_colours_survive_encoding(tmp_path):

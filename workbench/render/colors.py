@@ -73,14 +73,12 @@ def colormap_lut(name: str) -> np.ndarray:
     return _LUTS[name]
 
 
-def map_values(values: np.ndarray, low: float, high: float, lut: np.ndarray) -> np.ndarray:
+def lut_index(values: np.ndarray, low: float, high: float, size: int = 256) -> np.ndarray:
+    """Index of each value into a ``size``-entry colour table spanning low..high (clipped at both ends)."""
     span = high - low if high > low else 1.0
-    index = np.clip((np.asarray(values, dtype=np.float64) - low) * (255.0 / span), 0.0, 255.0)
-    return lut[index.astype(np.intp)]
+    index = np.clip((np.asarray(values, dtype=np.float64) - low) * ((size - 1) / span), 0.0, size - 1.0)
+    return index.astype(np.intp)
 
-
-def material_colors(material: np.ndarray) -> np.ndarray:
-    return MATERIAL_PALETTE[np.asarray(material, dtype=np.intp) % len(MATERIAL_PALETTE)]
 
 
 def nice_ceiling(value: float) -> float:

@@ -1,8 +1,9 @@
 """FrameRenderer: a snapshot -> an RGB frame (headless, CPU), via the Taichi rasteriser in kernels.raster.
 
-Particles are filled disks supersampled ``supersample``² times per pixel with a darker outline band around
-each particle's pebble union; boundaries are exact segments and arcs at their pose, anti-aliased by analytic
-coverage; the overlay (title, time, metrics, scale bar, colour bar) is blended on top. y up in the world is
+Particles are filled disks with a darker outline band around each particle's pebble union. With
+``supersample=1`` (the default) their edges are anti-aliased by analytic coverage at pixel resolution (16
+levels); with 2..8 each pixel averages ``supersample``² samples. Boundaries are exact segments and arcs at
+their pose, anti-aliased by analytic coverage; the overlay (title, time, metrics, scale bar, colour bar) is blended on top. y up in the world is
 up in the image. The view is fixed at the first frame, so a whole video shares one scale.
 """
 from __future__ import annotations
@@ -17,13 +18,14 @@ from kernels import raster
 from workbench.errors import UserError
 from workbench.geometry.primitives import Arc, Body, Segment, posed_primitive
 from workbench.render.colors import (
-    BACKGROUND, OUTLINE_SHADE, body_color, color_mode, colormap_lut, map_values, material_colors, nice_ceiling,
+    BACKGROUND, MATERIAL_PALETTE, OUTLINE_SHADE, body_color, color_mode, colormap_lut, lut_index, nice_ceiling,
 )
 from workbench.render.overlay import ColorBar, OverlayPainter
 from workbench.snapshot import Snapshot
 
 View = tuple[float, float, float, float]  # xmin, ymin, xmax, ymax (metres)
-STRIP_ROWS = 32  # sample rows per rasteriser strip (one thread each)
+STRIP_ROWS = 32  # sample rows per rasteriser strip (one thread each); half that at 1x
+EDGE_BAND_PX = 0.8  # outline band of the 1x path, pixels (the supersampled path: max(1, 0.6 s) samples)
 PIECE_PIXELS = 16.0  # boundary pieces are about this long on screen (bounds the pixels each one visits)
 
 
@@ -140,6 +142,33 @@ def sample_key_colors(particle_colors: np.ndarray) -> np.ndarray:
     return table[:, 0] | (table[:, 1] << np.uint64(16)) | (table[:, 2] << np.uint64(32))
 
 
+def owner_colors(palette: np.ndarray, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Packed fill and outline colours of the 1x path, indexed by particle + 1 (index 0: the background)."""
+    if index.shape[0] > raster.AA_MAX_PARTICLES:
+        raise UserError(f"{index.shape[0]} particles: the 1x renderer keys at most {raster.AA_MAX_PARTICLES}; "
+                        "render with supersample=2")
+    packed_fill, packed_outline = _packed_palette(palette)
+    fill = np.empty(index.shape[0] + 1, dtype=np.uint32)
+    outline = np.empty(index.shape[0] + 1, dtype=np.uint32)
+    fill[0] = outline[0] = pack_rgb(np.asarray(BACKGROUND, dtype=np.uint8))[0]
+    np.take(packed_fill, index, out=fill[1:])
+    np.take(packed_outline, index, out=outline[1:])
+    return fill, outline
+
+
+_PACKED: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+
+def _packed_palette(palette: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Packed fill and outline colours of a palette (cached: palettes are module-level tables)."""
+    cached = _PACKED.get(id(palette))
+    if cached is None or cached[0] is not palette:
+        colors = np.asarray(palette, dtype=np.float64).reshape(-1, 3)
+        cached = (palette, pack_rgb(colors.astype(np.uint8)), pack_rgb(np.round(colors * OUTLINE_SHADE).astype(np.uint8)))
+        _PACKED[id(palette)] = cached
+    return cached[1], cached[2]
+
+
 def body_poses(bodies: Sequence[Body], time: float) -> np.ndarray:
     """(B,4) cos, sin, tx, ty with world = R p + t, the same pose as ``posed_primitive`` at ``time``."""
     poses = np.zeros((max(len(bodies), 1), 4), dtype=np.float32)
@@ -163,7 +192,7 @@ class FrameRenderer:
         resolution: tuple[int, int] = (1280, 720),
         view: View | None = None,
         color_by: str = "material",
-        supersample: int = 2,
+        supersample: int = 1,
         title: str = "",
         color_range: tuple[float, float] | None = None,
         material_names: Sequence[str] | None = None,
@@ -173,7 +202,8 @@ class FrameRenderer:
         if width < 16 or height < 16:
             raise UserError(f"render.resolution = {resolution}: use at least 16 x 16 pixels, e.g. (1280, 720)")
         if not 1 <= int(supersample) <= 8:
-            raise UserError(f"render.supersample = {supersample}: use an integer from 1 to 8 (2 is a good default)")
+            raise UserError(f"render.supersample = {supersample}: use an integer from 1 to 8 (1, analytic edges, "
+                            "is the fast default)")
         if line_width < 1.0:
             raise UserError(f"render.line_width = {line_width}: boundaries need at least 1 px, e.g. 2.5")
         self.resolution = (width, height)
@@ -192,6 +222,12 @@ class FrameRenderer:
         s = self.supersample
         self._sample_key = np.zeros(height * s * width * s, dtype=np.int32)
         self._line_key = np.zeros(height * width, dtype=np.int32)
+        self._no_yuv = np.zeros(1, dtype=np.uint8)
+
+    @property
+    def writes_yuv420(self) -> bool:
+        """True if ``render(snapshot, yuv420=buffer)`` works: 1x rendering at an even width and height."""
+        return self.supersample == 1 and self.resolution[0] % 2 == 0 and self.resolution[1] % 2 == 0
 
     @property
     def pixels_per_metre(self) -> float:
@@ -215,8 +251,15 @@ class FrameRenderer:
 
     # ------------------------------------------------------------------ colours
     def particle_colors(self, snapshot: Snapshot) -> tuple[np.ndarray, ColorBar | None]:
+        """(n,3) uint8 colour of every particle, and the colour bar (None when coloured by material)."""
+        palette, index, bar = self.particle_palette(snapshot)
+        return palette[index], bar
+
+    def particle_palette(self, snapshot: Snapshot) -> tuple[np.ndarray, np.ndarray, ColorBar | None]:
+        """(K,3) uint8 palette, each particle's (n,) index into it, and the colour bar."""
         if self.mode.name == "material":
-            return material_colors(snapshot.particle_material), None
+            material = np.asarray(snapshot.particle_material, dtype=np.intp)
+            return MATERIAL_PALETTE, material % len(MATERIAL_PALETTE), None
         if self.mode.name == "speed":
             values = np.hypot(snapshot.particle_velocity[:, 0], snapshot.particle_velocity[:, 1])
         else:
@@ -230,7 +273,7 @@ class FrameRenderer:
                 self._auto_high = max(self._auto_high, nice_ceiling(float(np.max(live))))
             low, high = 0.0, self._auto_high or 1.0
         lut = colormap_lut(self.mode.colormap)
-        return map_values(values, low, high, lut), ColorBar(self.mode.label, self.mode.unit, low, high, lut)
+        return lut, lut_index(values, low, high), ColorBar(self.mode.label, self.mode.unit, low, high, lut)
 
     # ------------------------------------------------------------------ frame
     def _boundaries(self, bodies: Sequence[Body]) -> BoundaryArrays:
@@ -242,33 +285,48 @@ class FrameRenderer:
             arrays = self._boundary_cache[key] = boundary_arrays(bodies, self.pixels_per_metre)
         return arrays
 
-    def render(self, snapshot: Snapshot) -> np.ndarray:
-        """The frame of ``snapshot`` as an (H, W, 3) uint8 array (a new array each call)."""
+    def render(self, snapshot: Snapshot, yuv420: np.ndarray | None = None) -> np.ndarray:
+        """The frame of ``snapshot`` as an (H, W, 3) uint8 array (a new array each call).
+
+        ``yuv420``: a (W*H*3/2,) uint8 buffer that also receives the frame as yuv420p in the same pass (the
+        video writer's input; 1x rendering and even sizes only, see ``writes_yuv420``)."""
+        if yuv420 is not None and not self.writes_yuv420:
+            raise UserError(f"this renderer ({self.resolution[0]}x{self.resolution[1]}, supersample "
+                            f"{self.supersample}) cannot write yuv420p itself; convert its RGB frames instead")
         if self.view is None:
             self.set_view_from(snapshot.bodies, snapshot.time)
         xmin, _, _, ymax = self.view  # type: ignore[misc]
         scale = self.pixels_per_metre
         s = self.supersample
-        colors, color_bar = self.particle_colors(snapshot)
+        palette, color_index, color_bar = self.particle_palette(snapshot)
         self._overlay.ensure_static(scale, color_bar, self.material_names)
         self._overlay.update_dynamic(snapshot.time, snapshot.metrics)
 
         self._rasterise_pebbles(snapshot)
 
+        tiles = self._overlay.tiles(raster.TILE_SHIFT)
+        tiles_x = tiles.shape[1]
+        tiles = tiles.reshape(-1)
         walls = self._boundaries(snapshot.bodies)
         if walls.piece_prim.size:
             view = np.asarray([xmin, ymax, scale], dtype=np.float32)
             raster.rasterise_boundaries(
                 walls.piece_prim, walls.piece_center, walls.piece_reach, walls.prim, walls.prim_body,
                 body_poses(snapshot.bodies, snapshot.time), view, 0.5 * self.line_width,
-                self.resolution[0], self.resolution[1], raster.lanes(), self._line_key,
+                self.resolution[0], self.resolution[1], raster.lanes(), self._line_key, tiles, tiles_x,
             )
         width, height = self.resolution
         image = np.empty((height, width, 3), dtype=np.uint8)
-        raster.resolve(
-            self._sample_key, self._line_key, sample_key_colors(colors), pack_rgb(walls.body_color),
-            self._overlay.layer.reshape(-1).view(np.uint32), width, height, s, raster.lanes(), image.reshape(-1),
-        )
+        overlay = self._overlay.layer.reshape(-1).view(np.uint32)
+        if s == 1:
+            fill, outline = owner_colors(palette, color_index)
+            want_yuv = yuv420 is not None
+            raster.resolve_aa(self._sample_key, self._line_key, fill, outline, pack_rgb(walls.body_color), overlay,
+                              width, height, raster.lanes(), image.reshape(-1), int(want_yuv),
+                              yuv420 if want_yuv else self._no_yuv, tiles, tiles_x)
+        else:
+            raster.resolve(self._sample_key, self._line_key, sample_key_colors(palette[color_index]), pack_rgb(walls.body_color),
+                           overlay, width, height, s, raster.lanes(), image.reshape(-1))
         return image
 
     def _rasterise_pebbles(self, snapshot: Snapshot) -> None:
@@ -278,26 +336,28 @@ class FrameRenderer:
         xmin, _, _, ymax = self.view  # type: ignore[misc]
         s = self.supersample
         to_samples = self.pixels_per_metre * s
-        position = np.asarray(snapshot.pebble_position, dtype=np.float64)[live]
-        sample_y = (ymax - position[:, 1]) * to_samples
         rows = self.resolution[1] * s
-        strips = -(-rows // STRIP_ROWS)
-        # bucket the pebbles by the strip of their centre (an O(n) integer sort, not a float sort); strip j
-        # then draws the buckets within reach of it, so a pebble is drawn in every strip it touches
-        bucket = np.clip(np.floor(sample_y / STRIP_ROWS), -1, strips).astype(np.int32) + 1
-        order = np.argsort(bucket.astype(np.uint16 if strips < 65000 else np.int32), kind="stable")
-        center = np.empty((live.size, 2), dtype=np.float32)
-        center[:, 0] = (position[order, 0] - xmin) * to_samples
-        center[:, 1] = sample_y[order]
-        radius = np.asarray(snapshot.pebble_radius, dtype=np.float64)[live][order] * to_samples
-        radius = np.maximum(radius, 0.5 * s).astype(np.float32)  # tiny seeds stay visible
-        owner = np.asarray(snapshot.pebble_owner)[live][order].astype(np.int32)
-        starts = np.concatenate([[0], np.cumsum(np.bincount(bucket, minlength=strips + 2))]).astype(np.int32)
-        span = int(math.ceil((float(radius.max()) + 1.0) / STRIP_ROWS))  # strips a pebble can reach
-        j = np.arange(strips) + 1  # bucket of strip j's own centres
-        first = starts[np.clip(j - span, 0, strips + 1)]
-        last = starts[np.clip(j + span, 0, strips + 1) + 1]
-        raster.rasterise_disks(
-            center, radius, owner, first, last, STRIP_ROWS, max(1.0, 0.6 * s),
-            self.resolution[0] * s, rows, raster.lanes(), self._sample_key,
+        strip_rows = STRIP_ROWS if s > 1 else STRIP_ROWS // 2
+        strips = -(-rows // strip_rows)
+        radius = np.asarray(snapshot.pebble_radius, dtype=np.float64)
+        min_radius = 0.5 * s  # tiny seeds stay visible
+        reach = max(float(radius.max()) * to_samples, min_radius) + 1.0
+        span = int(math.ceil(2.0 * reach / strip_rows)) + 1  # strips a pebble can reach
+        n = live.size
+        center = np.empty((n, 2), dtype=np.float32)
+        sorted_radius = np.empty(n, dtype=np.float32)
+        owner = np.empty(n, dtype=np.int32)
+        first = np.empty(strips, dtype=np.int32)
+        last = np.empty(strips, dtype=np.int32)
+        raster.bucket_pebbles(
+            live.astype(np.int32), np.ascontiguousarray(snapshot.pebble_position, dtype=np.float64), radius,
+            np.ascontiguousarray(snapshot.pebble_owner, dtype=np.int32), xmin, ymax, to_samples, min_radius,
+            strip_rows, span, np.empty(strips + 1, dtype=np.int32), center, sorted_radius, owner, first, last,
         )
+        radius = sorted_radius
+        if s == 1:
+            raster.rasterise_disks_aa(center, radius, owner, first, last, strip_rows, EDGE_BAND_PX,
+                                      self.resolution[0], rows, raster.lanes(), self._sample_key)
+        else:
+            raster.rasterise_disks(center, radius, owner, first, last, strip_rows, max(1.0, 0.6 * s),
+                                   self.resolution[0] * s, rows, raster.lanes(), self._sample_key)

@@ -70,7 +70,7 @@ def render_run(folder: Path, design, info, sensors, quiet: bool = False) -> dict
         vtk = VTKWriter(folder / "vtk")
     with VideoWriter(folder / "video.mp4", fps=design.output.fps) as writer:
         for snap in load_snapshots(folder, info.part.bodies, sensors):
-            writer.append(renderer.render(snap))
+            writer.append_snapshot(renderer, snap)
             if vtk is not None:
                 vtk.write(snap)
     out["video"] = writer.path

@@ -204,6 +204,21 @@ class OverlayPainter:
         paste(self.static, premultiply(np.asarray(panel)), self.width - self.margin - width,
               self.height - self.margin - height)
 
+    def tiles(self, shift: int) -> np.ndarray:
+        """(tiles_y, tiles_x) int32: 1 where a (1 << shift)-pixel square tile may hold overlay pixels."""
+        size = 1 << shift
+        if getattr(self, "_static_tiles_for", None) != (self._static_key, shift):
+            ty, tx = -(-self.height // size), -(-self.width // size)
+            alpha = np.zeros((ty * size, tx * size), dtype=bool)
+            alpha[: self.height, : self.width] = self.static[..., 3] != 0
+            self._static_tiles = alpha.reshape(ty, size, tx, size).any(axis=(1, 3)).astype(np.int32)
+            self._static_tiles_for = (self._static_key, shift)
+        tiles = self._static_tiles.copy()
+        for x0, y0, x1, y1 in self._dynamic_rects:
+            if x1 > x0 and y1 > y0:
+                tiles[y0 >> shift: ((y1 - 1) >> shift) + 1, x0 >> shift: ((x1 - 1) >> shift) + 1] = 1
+        return tiles
+
     # ---------------------------------------------------------------- per-frame parts
     def update_dynamic(self, time: float, metrics: dict[str, str]) -> None:
         time_text = f"t = {time:.3f} s"

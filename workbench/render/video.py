@@ -5,8 +5,11 @@ a truncated video that looks finished.
 """
 from __future__ import annotations
 
+import contextlib
 import os
+import queue
 import subprocess
+import threading
 import warnings
 from pathlib import Path
 from typing import Iterable
@@ -53,6 +56,62 @@ def probe_encoder(codec: str) -> str | None:
     return None
 
 
+class _PipeWriter:
+    """Feeds ffmpeg's stdin from a thread, so rendering the next frame overlaps writing this one.
+
+    Without it the renderer stalls on every frame: the pipe holds 64 KiB and a 720p yuv420p frame is 1.4 MB,
+    so the write returns only once ffmpeg has read the whole frame. Frames travel in a small ring of
+    buffers (``DEPTH`` in flight); ``buffer()`` blocks while all are in flight, so memory stays bounded.
+    The thread only writes bytes (the GIL is released in the write), so no Taichi call leaves the main thread.
+    """
+
+    DEPTH = 3
+
+    def __init__(self, sink, frame_bytes: int):
+        self._sink = sink  # imageio_ffmpeg.write_frames generator, already primed
+        self._free: queue.Queue = queue.Queue()
+        for _ in range(self.DEPTH):
+            self._free.put(np.empty(frame_bytes, dtype=np.uint8))
+        self._full: queue.Queue = queue.Queue()
+        self.error: BaseException | None = None
+        self._thread = threading.Thread(target=self._run, name="video-writer", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while True:
+            item = self._full.get()
+            if item is None:
+                return
+            if self.error is None:
+                try:
+                    self._sink.send(item)
+                except BaseException as error:  # reported on the main thread by the next call
+                    self.error = error
+            self._free.put(item)
+
+    def buffer(self) -> np.ndarray:
+        """A free frame buffer (waits while ``DEPTH`` frames are in flight)."""
+        self.raise_error()
+        return self._free.get()
+
+    def submit(self, frame: np.ndarray) -> None:
+        self._full.put(frame)
+
+    def release(self, frame: np.ndarray) -> None:
+        """Return an unused buffer (the render that was to fill it failed)."""
+        self._free.put(frame)
+
+    def raise_error(self) -> None:
+        if self.error is not None:
+            raise self.error
+
+    def finish(self) -> None:
+        """Wait until every submitted frame is written (the sink stays open)."""
+        self._full.put(None)
+        self._thread.join()
+        self.raise_error()
+
+
 def poster_path(video: Path) -> Path:
     return video.with_name(f"{video.stem}_poster.png")
 
@@ -78,7 +137,7 @@ class VideoWriter:
         self._gif = None
         self._partial: Path | None = None
         self._last: np.ndarray | None = None
-        self._yuv: np.ndarray | None = None
+        self._pipe: _PipeWriter | None = None
         self.path.parent.mkdir(parents=True, exist_ok=True)
         if codec == "gif" or self.path.suffix.lower() == ".gif":
             self._fall_back("GIF requested")
@@ -115,13 +174,13 @@ class VideoWriter:
             else:
                 import imageio_ffmpeg
 
-                self._yuv = np.empty(width * height * 3 // 2, dtype=np.uint8)
                 self._ffmpeg = imageio_ffmpeg.write_frames(
                     str(self._partial), (width, height), fps=self.fps, codec=self.codec, quality=None,
                     pix_fmt_in="yuv420p", pix_fmt_out="yuv420p", macro_block_size=1, ffmpeg_log_level="error",
                     output_params=H264_OPTIONS if self.codec == "libx264" else [],
                 )
                 self._ffmpeg.send(None)
+                self._pipe = _PipeWriter(self._ffmpeg, width * height * 3 // 2)
                 self._send(frame)
                 return
         import imageio.v2 as imageio
@@ -145,14 +204,47 @@ class VideoWriter:
         self._last = frame
         self.frame_count += 1
 
+    def append_snapshot(self, renderer, snapshot: Snapshot) -> np.ndarray:
+        """Render ``snapshot`` with ``renderer`` (a FrameRenderer) and append it; returns the RGB frame.
+
+        Where the renderer can (``renderer.writes_yuv420``), it renders straight into the encoder's input
+        buffer, RGB and yuv420p in one pass, so a video costs no separate conversion."""
+        if self._pipe is None or not renderer.writes_yuv420:
+            frame = renderer.render(snapshot)
+            self.append(frame)
+            return frame
+        width, height = renderer.resolution
+        if (width, height) != self._size:
+            raise UserError(
+                f"video {self.requested}: frame {self.frame_count} is {width}x{height} but the video is "
+                f"{self._size[0]}x{self._size[1]}; render every frame with the same resolution"
+            )
+        with self._ffmpeg_errors():
+            yuv = self._pipe.buffer()
+            try:
+                frame = renderer.render(snapshot, yuv420=yuv)
+            except BaseException:
+                self._pipe.release(yuv)
+                raise
+            self._pipe.submit(yuv)
+        self._last = frame
+        self.frame_count += 1
+        return frame
+
     def _send(self, frame: np.ndarray) -> None:
         from kernels import raster
 
         raster.ensure_runtime()
         height, width = frame.shape[:2]
-        raster.rgb_to_yuv420(frame.reshape(-1), width, height, raster.lanes(), self._yuv)
+        with self._ffmpeg_errors():
+            yuv = self._pipe.buffer()
+            raster.rgb_to_yuv420(frame.reshape(-1), width, height, raster.lanes(), yuv)
+            self._pipe.submit(yuv)
+
+    @contextlib.contextmanager
+    def _ffmpeg_errors(self):
         try:
-            self._ffmpeg.send(self._yuv)
+            yield
         except OSError as error:  # the encoder worked at the start (probed), so this is the disk or ffmpeg dying
             raise UserError(
                 f"video {self.requested}: ffmpeg stopped after {self.frame_count} frames "
@@ -162,13 +254,25 @@ class VideoWriter:
     def _close_ffmpeg(self) -> None:
         if self._ffmpeg is not None:
             try:
-                self._ffmpeg.close()
+                if self._pipe is not None:
+                    pipe, self._pipe = self._pipe, None
+                    with self._ffmpeg_errors():
+                        pipe.finish()
             finally:
-                self._ffmpeg = None
+                try:
+                    self._ffmpeg.close()
+                finally:
+                    self._ffmpeg = None
 
     def close(self, keep: bool = True) -> Path:
-        """Finish the file, move it into place and write the poster; ``keep=False`` discards it."""
-        self._close_ffmpeg()
+        """Finish the file, move it into place and write the poster; ``keep=False`` discards it.
+
+        If the encoder failed, the partial file is removed and the error raised (unless already discarding)."""
+        failure: UserError | None = None
+        try:
+            self._close_ffmpeg()
+        except UserError as error:
+            failure, wanted, keep = error, keep, False
         if self._gif is not None:
             self._gif.close()
             self._gif = None
@@ -182,6 +286,8 @@ class VideoWriter:
             import imageio.v3 as iio
 
             iio.imwrite(self.poster, self._last)
+        if failure is not None and wanted:
+            raise failure
         return self.path
 
 
@@ -189,7 +295,7 @@ def render_video(snapshots: Iterable[Snapshot], path: str | os.PathLike, rendere
     """Render every snapshot with ``renderer`` (a FrameRenderer) into a video; returns the written path."""
     with VideoWriter(path, fps=fps) as video:
         for snapshot in snapshots:
-            video.append(renderer.render(snapshot))
+            video.append_snapshot(renderer, snapshot)
     if video.frame_count == 0:
         raise UserError(f"video {path}: there were no snapshots to render; record at least one frame")
     return video.path
