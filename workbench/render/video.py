@@ -1,4 +1,5 @@
-"""Videos: H.264 MP4 through imageio-ffmpeg (GIF through imageio if ffmpeg is unusable), plus a poster PNG.
+"""Videos: H.264 MP4 with the ffmpeg of imageio-ffmpeg (GIF through imageio if ffmpeg is unusable), plus a
+poster PNG.
 
 The file is written under a temporary name and moved into place on close, so an interrupted run never leaves
 a truncated video that looks finished.
@@ -8,7 +9,9 @@ from __future__ import annotations
 import contextlib
 import os
 import queue
+import shutil
 import subprocess
+import tempfile
 import threading
 import warnings
 from pathlib import Path
@@ -24,6 +27,54 @@ from workbench.snapshot import Snapshot
 # on 2 cores) and a file needs no low latency. Frames arrive as yuv420p converted by a parallel Taichi
 # kernel (kernels.raster.rgb_to_yuv420), so ffmpeg skips its single-threaded RGB conversion (158 -> 270 fps).
 H264_OPTIONS = ["-preset", "ultrafast", "-crf", "23", "-movflags", "+faststart"]
+# The encoder runs at a lower CPU priority than the renderer that feeds it: on 2 cores the two compete, and a
+# descheduled Taichi worker stalls a whole parallel kernel, while the encoder only has to keep up on average
+# (the frame queue between them is bounded). Measured, 20k disks at 720p: 81 -> 90 fps render + encode.
+ENCODER_NICENESS = 10
+
+
+class FFmpegEncoder:
+    """ffmpeg (the binary imageio-ffmpeg ships) encoding raw yuv420p frames from its stdin into ``path``.
+
+    Our own small process wrapper rather than ``imageio_ffmpeg.write_frames``, for two things the latter does
+    not offer: the encoder's priority (``ENCODER_NICENESS``) and its exit status and last error line."""
+
+    def __init__(self, path: Path, size: tuple[int, int], fps: float, codec: str, options: list[str]):
+        import imageio_ffmpeg
+
+        width, height = size
+        command = [
+            imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-v", "error", "-f", "rawvideo", "-pix_fmt", "yuv420p",
+            "-s", f"{width}x{height}", "-r", f"{fps:g}", "-i", "-", "-an", "-vcodec", codec, "-pix_fmt", "yuv420p",
+            *options, str(path),
+        ]
+        nice = shutil.which("nice") if ENCODER_NICENESS else None
+        if nice:
+            command = [nice, "-n", str(ENCODER_NICENESS), *command]
+        self._log = tempfile.TemporaryFile()
+        self._process = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=self._log)
+
+    def send(self, frame: np.ndarray) -> None:
+        self._process.stdin.write(memoryview(frame))
+
+    def close(self, timeout: float = 300.0) -> None:
+        """Flush and wait for ffmpeg; OSError if it failed (with its last error line)."""
+        try:
+            try:
+                self._process.stdin.close()
+            except OSError:
+                pass  # it already died; its exit status says why
+            code = self._process.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self._process.kill()
+            self._process.wait()
+            raise OSError(f"ffmpeg did not finish within {timeout:.0f} s and was stopped")
+        finally:
+            self._log.seek(0)
+            lines = self._log.read().decode(errors="replace").strip().splitlines()
+            self._log.close()
+        if code != 0:
+            raise OSError(lines[-1] if lines else f"ffmpeg exited with code {code}")
 
 
 def even_frame(frame: np.ndarray) -> np.ndarray:
@@ -68,7 +119,7 @@ class _PipeWriter:
     DEPTH = 3
 
     def __init__(self, sink, frame_bytes: int):
-        self._sink = sink  # imageio_ffmpeg.write_frames generator, already primed
+        self._sink = sink  # an FFmpegEncoder
         self._free: queue.Queue = queue.Queue()
         for _ in range(self.DEPTH):
             self._free.put(np.empty(frame_bytes, dtype=np.uint8))
@@ -172,14 +223,8 @@ class VideoWriter:
                 self._fall_back(problem)
                 self._partial = self.path.with_name(f".{self.path.stem}.partial{self.path.suffix}")
             else:
-                import imageio_ffmpeg
-
-                self._ffmpeg = imageio_ffmpeg.write_frames(
-                    str(self._partial), (width, height), fps=self.fps, codec=self.codec, quality=None,
-                    pix_fmt_in="yuv420p", pix_fmt_out="yuv420p", macro_block_size=1, ffmpeg_log_level="error",
-                    output_params=H264_OPTIONS if self.codec == "libx264" else [],
-                )
-                self._ffmpeg.send(None)
+                self._ffmpeg = FFmpegEncoder(self._partial, (width, height), self.fps, self.codec,
+                                             H264_OPTIONS if self.codec == "libx264" else [])
                 self._pipe = _PipeWriter(self._ffmpeg, width * height * 3 // 2)
                 self._send(frame)
                 return
@@ -252,17 +297,16 @@ class VideoWriter:
             ) from error
 
     def _close_ffmpeg(self) -> None:
-        if self._ffmpeg is not None:
+        if self._ffmpeg is None:
+            return
+        encoder, self._ffmpeg = self._ffmpeg, None
+        pipe, self._pipe = self._pipe, None
+        with self._ffmpeg_errors():
             try:
-                if self._pipe is not None:
-                    pipe, self._pipe = self._pipe, None
-                    with self._ffmpeg_errors():
-                        pipe.finish()
+                if pipe is not None:
+                    pipe.finish()
             finally:
-                try:
-                    self._ffmpeg.close()
-                finally:
-                    self._ffmpeg = None
+                encoder.close()
 
     def close(self, keep: bool = True) -> Path:
         """Finish the file, move it into place and write the poster; ``keep=False`` discards it.
