@@ -60,9 +60,10 @@ def main(argv: list[str] | None = None) -> None:
             state_path = timing.prepare_state(DECK, tag, {"nx": nx, "nrows": nrows})
             state = peer_lammps.read_data(state_path)
         scene = cases.box_scene(state)
+        serial = timing.use_serial(args, scene.n_particles)
         result = timing.CaseResult(case=f"settled bed {n // 1000}k", particles=scene.n_particles,
-                                   steps=args.steps)
-        engine = timing.bench_engine(scene.n_particles, args.arch, args.precision, args.threads, serial=args.serial)
+                                   steps=args.steps, stepper=timing.stepper_name(serial, args))
+        engine = timing.bench_engine(scene.n_particles, args.arch, args.precision, args.threads, serial=serial)
         if args.synthetic:  # let the touching lattice sit down under gravity first
             engine.load(scene)
             engine.step(2000)
@@ -81,7 +82,7 @@ def main(argv: list[str] | None = None) -> None:
                                              f"{timing.engine_label(args)})",
                          label=timing.engine_label(args),
                          extra={"arch": args.arch, "precision": args.precision, "threads": args.threads,
-                                "serial": args.serial})
+                                "stepper": args.stepper})
 
 
 if __name__ == "__main__":

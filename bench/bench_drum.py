@@ -25,8 +25,10 @@ def main(argv: list[str] | None = None) -> None:
     state_path = timing.prepare_state(DECK, tag, {"R": RADIUS, "omega": OMEGA})
     state = peer_lammps.read_data(state_path)
     scene = cases.drum_scene(state, RADIUS, OMEGA)
-    result = timing.CaseResult(case="rotating drum 10k", particles=scene.n_particles, steps=args.steps)
-    engine = timing.bench_engine(scene.n_particles, args.arch, args.precision, args.threads, serial=args.serial)
+    serial = timing.use_serial(args, scene.n_particles)
+    result = timing.CaseResult(case="rotating drum 10k", particles=scene.n_particles, steps=args.steps,
+                               stepper=timing.stepper_name(serial, args))
+    engine = timing.bench_engine(scene.n_particles, args.arch, args.precision, args.threads, serial=serial)
     result.ours, result.rebuilds = timing.time_engine(engine, scene, args.steps, args.repeats)
     print(f"[ours] {result.case}: {result.ours}", flush=True)
     if not args.no_lammps:
@@ -37,7 +39,7 @@ def main(argv: list[str] | None = None) -> None:
                                               f"{timing.engine_label(args)})",
                          label=timing.engine_label(args),
                          extra={"arch": args.arch, "precision": args.precision, "threads": args.threads,
-                                "serial": args.serial,
+                                "stepper": args.stepper,
                                 "wall_damping_note": "LAMMPS wall damping uses the particle-pair m* (m/2); "
                                                      "the engine uses m* = m at walls: sqrt(2) more damping"})
 

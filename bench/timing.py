@@ -25,6 +25,7 @@ class CaseResult:
     lammps_1: list[float] = field(default_factory=list)
     lammps_2: list[float] = field(default_factory=list)
     rebuilds: int = 0
+    stepper: str = ""  # "serial" or "parallel, N threads"
 
     @staticmethod
     def _median(xs: list[float]) -> float | None:
@@ -66,8 +67,10 @@ def engine_arguments(ap, name: str) -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--arch", default="cpu")
-    ap.add_argument("--serial", action="store_true",
-                    help="one single-threaded launch per step(n) (EngineConfig.serial), instead of 2 threads")
+    ap.add_argument("--stepper", choices=["auto", "serial", "parallel"], default="auto",
+                    help="auto: what `workbench run` picks for the case's size (workbench.scene.serial_stepper); "
+                         "serial: one single-threaded launch per step(n); parallel: --threads threads")
+    ap.add_argument("--serial", dest="stepper", action="store_const", const="serial", help="= --stepper serial")
     ap.add_argument("--precision", default="f64")
     ap.add_argument("--no-lammps", action="store_true", help="time this engine only")
     ap.add_argument("--name", default=name, help="results file name (bench/results/NAME.md/json)")
@@ -103,20 +106,34 @@ def _fmt(x: float | None, spec: str = ".3g") -> str:
     return "—" if x is None else format(x, spec)
 
 
+def use_serial(args, particles: int) -> bool:
+    """Whether this case runs the serial stepper, per --stepper (auto: the workbench's own choice)."""
+    from workbench.scene import serial_stepper
+
+    if args.stepper == "auto":
+        return serial_stepper(args.arch, particles)
+    return args.stepper == "serial"
+
+
+def stepper_name(serial: bool, args) -> str:
+    return "serial" if serial else f"parallel, {args.threads} threads"
+
+
 def engine_label(args) -> str:
-    """How our engine ran: the serial single-launch stepper (one thread) or the parallel one on N threads."""
-    return "serial stepper" if getattr(args, "serial", False) else f"{args.threads} threads"
+    """How our engine ran: the stepper the workbench picks per size, the serial one or the parallel one."""
+    return {"auto": "stepper as `workbench run` picks it", "serial": "serial stepper"}.get(
+        args.stepper, f"{args.threads} threads")
 
 
 def markdown(results: list[CaseResult], title: str, label: str = "2 threads") -> str:
     lines = [f"## {title}", "",
              "particle-steps per second (median of repeats); ratio = ours / LAMMPS", "",
-             f"| case | N | steps | ours ({label}) | LAMMPS 1 rank | LAMMPS 2 ranks | ours/L1 | ours/L2 "
-             "| rebuilds |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             f"| case | N | steps | stepper | ours ({label}) | LAMMPS 1 rank | LAMMPS 2 ranks | ours/L1 | "
+             "ours/L2 | rebuilds |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in results:
         s = r.summary()
-        lines.append(f"| {r.case} | {r.particles} | {r.steps} | {_fmt(s['ours'])} | {_fmt(s['lammps_1'])} | "
+        lines.append(f"| {r.case} | {r.particles} | {r.steps} | {r.stepper or '—'} | {_fmt(s['ours'])} | {_fmt(s['lammps_1'])} | "
                      f"{_fmt(s['lammps_2'])} | {_fmt(s['ratio_1'], '.2f')} | {_fmt(s['ratio_2'], '.2f')} | "
                      f"{r.rebuilds} |")
     return "\n".join(lines) + "\n"

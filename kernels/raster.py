@@ -134,16 +134,27 @@ def rasterise_disks(
     width: ti.i32,  # sample columns
     height: ti.i32,  # sample rows
     lanes: ti.i32,  # see _work_item
-    sample_key: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (height*width,) row-major
+    key: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (height*width,) row-major: sample_key, or pixel_key
+    analytic: ti.template(),  # True: the 1x path into pixel_key; False: samples into sample_key
 ):
     """Each horizontal strip of samples is owned by one thread, which draws every pebble reaching into it
     (clipped to its rows). No two threads write the same sample, so a plain max is race-free and the
-    result is deterministic without atomics (twice as fast)."""
+    result is deterministic without atomics (twice as fast).
+
+    The 1x path (``analytic``) keeps one key per pixel with the disk's coverage of that pixel,
+    clamp(r + 1/2 - distance), and how much of it is fill rather than outline, both in 16 levels (a 2x2
+    supersample has 5); units are then pixels."""
     for i in range(CHUNK * lanes):
         strip = _work_item(i, lanes)
         while strip < strip_first.shape[0]:
-            _draw_strip(center, radius, owner, strip_first[strip], strip_last[strip], strip * strip_rows,
-                        ti.min(strip * strip_rows + strip_rows, height) - 1, edge_band, width, sample_key)
+            row_lo = strip * strip_rows
+            row_hi = ti.min(strip * strip_rows + strip_rows, height) - 1
+            if ti.static(analytic):
+                _draw_strip_aa(center, radius, owner, strip_first[strip], strip_last[strip], row_lo, row_hi,
+                               edge_band, width, key)
+            else:
+                _draw_strip(center, radius, owner, strip_first[strip], strip_last[strip], row_lo, row_hi,
+                            edge_band, width, key)
             strip += CHUNK * lanes
 
 
@@ -181,31 +192,6 @@ def _draw_strip(center: ti.template(), radius: ti.template(), owner: ti.template
                     if x >= i0 and x <= i1:
                         key = base + 1
                     sample_key[row + x] = ti.max(sample_key[row + x], key)
-
-
-@ti.kernel
-def rasterise_disks_aa(
-    center: ti.types.ndarray(dtype=ti.f32, ndim=2),  # (P,2) in pixels, y down, grouped by strip
-    radius: ti.types.ndarray(dtype=ti.f32, ndim=1),  # (P,) in pixels
-    owner: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (P,) particle index (higher is drawn on top)
-    strip_first: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (S,) strip j draws pebbles first[j]..last[j]-1
-    strip_last: ti.types.ndarray(dtype=ti.i32, ndim=1),
-    strip_rows: ti.i32,  # pixel rows per strip
-    edge_band: ti.f32,  # width of the outline band, pixels
-    width: ti.i32,
-    height: ti.i32,
-    lanes: ti.i32,  # see _work_item
-    pixel_key: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (height*width,) row-major
-):
-    """The 1x path: one key per pixel with the disk's coverage of that pixel, clamp(r + 1/2 - distance),
-    and how much of it is fill rather than outline, both in 16 levels (a 2x2 supersample has 5). Strips are
-    owned by one thread each, as in ``rasterise_disks``, so the max needs no atomics."""
-    for i in range(CHUNK * lanes):
-        strip = _work_item(i, lanes)
-        while strip < strip_first.shape[0]:
-            _draw_strip_aa(center, radius, owner, strip_first[strip], strip_last[strip], strip * strip_rows,
-                           ti.min(strip * strip_rows + strip_rows, height) - 1, edge_band, width, pixel_key)
-            strip += CHUNK * lanes
 
 
 @ti.func
@@ -472,7 +458,7 @@ def _write_rgb(image: ti.template(), pixel: ti.i32, packed: ti.u32):
 
 @ti.kernel
 def resolve_aa(
-    pixel_key: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (H*W,) from rasterise_disks_aa
+    pixel_key: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (H*W,) from rasterise_disks(..., analytic=True)
     line_key: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (H*W,)
     fill_color: ti.types.ndarray(dtype=ti.u32, ndim=1),  # (P+1,) packed 0x00BBGGRR; [0] is the background
     outline_color: ti.types.ndarray(dtype=ti.u32, ndim=1),  # (P+1,)

@@ -110,4 +110,22 @@ def test_markdown_table_has_ratios():
                           lammps_2=[1.5, 1.5])
     s = r.summary()
     assert s["ours"] == 3.0 and s["ratio_1"] == 3.0 and s["ratio_2"] == 2.0
-    assert "| bed | 10 | 5 | 3 | 1 | 1.5 | 3.00 | 2.00 |" in timing.markdown([r], "t")
+    assert "| bed | 10 | 5 | — | 3 | 1 | 1.5 | 3.00 | 2.00 |" in timing.markdown([r], "t")
+    r.stepper = "serial"
+    assert "| bed | 10 | 5 | serial | 3 |" in timing.markdown([r], "t")
+
+
+def test_auto_stepper_is_the_one_workbench_run_picks():
+    import argparse
+
+    from workbench.scene import SERIAL_MAX_PARTICLES
+
+    ap = argparse.ArgumentParser()
+    timing.engine_arguments(ap, "x")
+    auto = ap.parse_args([])
+    assert auto.stepper == "auto"
+    assert timing.use_serial(auto, SERIAL_MAX_PARTICLES) and not timing.use_serial(auto, SERIAL_MAX_PARTICLES + 1)
+    assert not timing.use_serial(ap.parse_args(["--arch", "cuda"]), 100)
+    assert timing.use_serial(ap.parse_args(["--serial"]), 10**6)
+    assert not timing.use_serial(ap.parse_args(["--stepper", "parallel"]), 100)
+    assert timing.stepper_name(False, auto) == "parallel, 2 threads"

@@ -151,7 +151,7 @@ def test_auto_view_fits_bodies_and_stays_fixed():
 def test_new_scene_and_size_do_not_recompile_kernels():
     from kernels import raster
 
-    kernels = (raster.bucket_pebbles, raster.rasterise_disks_aa, raster.rasterise_boundaries, raster.resolve_aa)
+    kernels = (raster.bucket_pebbles, raster.rasterise_disks, raster.rasterise_boundaries, raster.resolve_aa)
     renderer().render(disks_snapshot([(0.0, 0.0)], MM, bodies=floor_and_ring()))
     before = [len(k._primal.compiled_kernels) for k in kernels]
     rng = np.random.default_rng(1)
@@ -169,8 +169,8 @@ def test_analytic_edges_cover_each_disk_by_its_area_and_keep_the_top_particle():
     owner = np.array([0, 1], dtype=np.int32)
     key = np.zeros(width * height, dtype=np.int32)
     args = (np.array([0], np.int32), np.array([2], np.int32), height, 0.8, width, height, raster.lanes(), key)
-    raster.rasterise_disks_aa(center[:1], radius[:1], owner[:1], np.array([0], np.int32), np.array([1], np.int32),
-                              *args[2:])
+    raster.rasterise_disks(center[:1], radius[:1], owner[:1], np.array([0], np.int32), np.array([1], np.int32),
+                           *args[2:], True)
     cover = (key & 15) / 15.0
     assert cover.sum() == pytest.approx(math.pi * 6.2**2, rel=0.02)  # coverage integrates to the area
     assert np.any((cover > 0.1) & (cover < 0.9))  # a soft rim, not a hard edge
@@ -181,7 +181,7 @@ def test_analytic_edges_cover_each_disk_by_its_area_and_keep_the_top_particle():
     fill = ((key >> 4) & 15)[distance < 6.2 - 0.8 - 0.5]
     assert np.all(fill == 15)  # interior: all fill; the outline band lies at the rim
     key[:] = 0
-    raster.rasterise_disks_aa(center, radius, owner, *args)
+    raster.rasterise_disks(center, radius, owner, *args, True)
     who = ((key >> 8) & raster.AA_OWNER_MASK) - 1
     both = (distance <= 6.2) & (np.hypot(xs + 0.5 - 21.0, ys + 0.5 - 14.6) <= 4.0)
     assert both.any() and np.all(who[both] == 1)  # where both cover the pixel centre, the higher index wins

@@ -244,6 +244,12 @@ def build_scene(design: Design) -> tuple[Scene, SceneInfo]:
 SERIAL_MAX_PARTICLES = 16384
 
 
+def serial_stepper(arch: str, particles: int) -> bool:
+    """Whether the serial single-launch stepper beats the parallel one for this many particles (CPU only):
+    one single-threaded launch per interval beats per-loop thread hand-offs up to SERIAL_MAX_PARTICLES."""
+    return arch == "cpu" and particles <= SERIAL_MAX_PARTICLES
+
+
 def _pow2(n: int, floor: int) -> int:
     return max(floor, 1 << max(0, math.ceil(math.log2(max(n, 1)))))
 
@@ -258,6 +264,5 @@ def engine_config(design: Design, scene: Scene) -> EngineConfig:
         primitives=_pow2(scene.n_primitives, 256), bodies=16, materials=8,
         neighbors=int(cap.contacts_per_particle), wall_neighbors=int(cap.wall_contacts_per_particle),
         normal=design.run.contact.normal, rolling=design.run.contact.rolling,
-        # one single-threaded launch per interval beats per-loop thread handoffs for seed-meter sizes
-        serial=design.run.arch == "cpu" and n <= SERIAL_MAX_PARTICLES,
+        serial=serial_stepper(design.run.arch, n),
     )

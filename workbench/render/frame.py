@@ -355,9 +355,6 @@ class FrameRenderer:
             strip_rows, span, np.empty(strips + 1, dtype=np.int32), center, sorted_radius, owner, first, last,
         )
         radius = sorted_radius
-        if s == 1:
-            raster.rasterise_disks_aa(center, radius, owner, first, last, strip_rows, EDGE_BAND_PX,
-                                      self.resolution[0], rows, raster.lanes(), self._sample_key)
-        else:
-            raster.rasterise_disks(center, radius, owner, first, last, strip_rows, max(1.0, 0.6 * s),
-                                   self.resolution[0] * s, rows, raster.lanes(), self._sample_key)
+        raster.rasterise_disks(center, radius, owner, first, last, strip_rows,
+                               EDGE_BAND_PX if s == 1 else max(1.0, 0.6 * s), self.resolution[0] * s, rows,
+                               raster.lanes(), self._sample_key, s == 1)

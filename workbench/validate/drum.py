@@ -14,6 +14,12 @@ the regimes' definitions before any run was judged:
 - cascading: the time-averaged free surface is S-shaped: a cubic fitted to it bends more than 4 % of R
   off its chord;
 - rolling: otherwise (a steady flow under a flat surface).
+
+Known limitation (measured, kept as is): the S-bend rule does not separate rolling from cascading robustly.
+With these seeds (D/d = 33) the cascading bed bends 0.036 R against the rolling bed's 0.023 R, below the
+0.04 R rule; with d = 4 mm (720 seeds, D/d = 50) the rolling bed bends 0.061 R and the cascading one 0.051 R,
+so the bend did not grow with Fr at all, while the dynamic angle rose only from 27.8 to 29.7 deg. The
+case keeps its rules and reports the failure rather than a threshold picked after the runs.
 """
 from __future__ import annotations
 
