@@ -55,10 +55,9 @@ def allocate(cfg: EngineConfig) -> dict[str, object]:
         f[name] = ti.field(ti.i32, shape=n)
 
     # pebbles
-    for name in ("offset", "ppos", "pvel", "pbuild", "pforce"):
+    for name in ("offset", "ppos", "pvel", "pbuild"):
         f[name] = ti.Vector.field(2, float, shape=p)
-    for name in ("prad", "ptorque", "pfmax", "pemax"):
-        f[name] = ti.field(float, shape=p)
+    f["prad"] = ti.field(float, shape=p)
     for name in ("owner", "cell_of", "sorted_ids"):
         f[name] = ti.field(ti.i32, shape=p)
 
