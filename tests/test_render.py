@@ -300,6 +300,39 @@ def test_encoder_dying_mid_video_is_reported_and_the_partial_file_removed(tmp_pa
     assert not (tmp_path / "dies.mp4").exists() and not list(tmp_path.glob(".*partial*"))
 
 
+def test_failing_renders_do_not_use_up_the_encoder_buffers(tmp_path):
+    import threading
+
+    real = renderer(resolution=(320, 240))
+
+    class Flaky:  # a renderer that fails on every other snapshot
+        resolution, writes_yuv420 = real.resolution, True
+
+        def render(self, snapshot, yuv420=None):
+            if snapshot is None:
+                raise UserError("bad snapshot")
+            return real.render(snapshot, yuv420=yuv420)
+
+    snaps = moving_snapshots(3)
+    done = []
+
+    def write():
+        with VideoWriter(tmp_path / "flaky.mp4", fps=10) as video:
+            video.append_snapshot(Flaky(), snaps[0])
+            for snap in [None] * 5 + snaps[1:]:  # more failures than buffers in flight
+                try:
+                    video.append_snapshot(Flaky(), snap)
+                except UserError:
+                    pass
+        done.append(video.frame_count)
+
+    worker = threading.Thread(target=write, daemon=True)
+    worker.start()
+    worker.join(timeout=60)
+    assert not worker.is_alive(), "the video writer hung after failed renders"
+    assert done == [3]
+
+
 def test_video_colours_survive_encoding(tmp_path):
     colors = [(200, 30, 30), (30, 160, 60), (40, 60, 220), (250, 250, 250)]
     with VideoWriter(tmp_path / "flat.mp4", fps=5) as video:

@@ -29,7 +29,8 @@ from workbench.snapshot import Snapshot
 H264_OPTIONS = ["-preset", "ultrafast", "-crf", "23", "-movflags", "+faststart"]
 # The encoder runs at a lower CPU priority than the renderer that feeds it: on 2 cores the two compete, and a
 # descheduled Taichi worker stalls a whole parallel kernel, while the encoder only has to keep up on average
-# (the frame queue between them is bounded). Measured, 20k disks at 720p: 81 -> 90 fps render + encode.
+# (the frame queue between them is bounded). Measured, 20k disks at 720p, interleaved bench runs: 74 and 79 fps
+# render + encode at nice 0, 80 and 82 fps at nice 10.
 ENCODER_NICENESS = 10
 
 
@@ -264,14 +265,7 @@ class VideoWriter:
                 f"video {self.requested}: frame {self.frame_count} is {width}x{height} but the video is "
                 f"{self._size[0]}x{self._size[1]}; render every frame with the same resolution"
             )
-        with self._ffmpeg_errors():
-            yuv = self._pipe.buffer()
-            try:
-                frame = renderer.render(snapshot, yuv420=yuv)
-            except BaseException:
-                self._pipe.release(yuv)
-                raise
-            self._pipe.submit(yuv)
+        frame = self._submit(lambda yuv: renderer.render(snapshot, yuv420=yuv))
         self._last = frame
         self.frame_count += 1
         return frame
@@ -281,10 +275,20 @@ class VideoWriter:
 
         raster.ensure_runtime()
         height, width = frame.shape[:2]
+        self._submit(lambda yuv: raster.rgb_to_yuv420(frame.reshape(-1), width, height, raster.lanes(), yuv))
+
+    def _submit(self, fill):
+        """Take a free encoder buffer, ``fill`` it, hand it to the writer thread; returns what fill returned.
+        A buffer whose fill fails goes back to the pool (else three failures would block the next call)."""
         with self._ffmpeg_errors():
             yuv = self._pipe.buffer()
-            raster.rgb_to_yuv420(frame.reshape(-1), width, height, raster.lanes(), yuv)
+            try:
+                result = fill(yuv)
+            except BaseException:
+                self._pipe.release(yuv)
+                raise
             self._pipe.submit(yuv)
+        return result
 
     @contextlib.contextmanager
     def _ffmpeg_errors(self):

@@ -4,8 +4,9 @@ A 200 mm drum, 35 % filled with about 320 maize disks (d = 6 mm, D/d = 33), its 
 short lifter bars (half a seed high) so the bed cannot slip as a block; Froude numbers inside the bands
 of Mellmann (2001, Powder Technology 118, Fig. 4) for slumping, rolling, cascading and cataracting.
 
-The regime is read from state snapshots of the second half of each run (every 50 ms), by rules fixed from
-the regimes' definitions before any run was judged:
+Each Froude number runs from three random fills (``SEEDS``); a regime counts only when all three are read
+right. The regime is read from state snapshots of the second half of each run (every 50 ms), by rules fixed
+from the regimes' definitions before any run was judged:
 - cataracting: seeds in free flight (more than half a diameter from every seed and the wall) are more
   than 3 % of the bed;
 - slumping: the flow is intermittent: the kinetic energy of the seeds' motion relative to the drum's rigid
@@ -15,11 +16,17 @@ the regimes' definitions before any run was judged:
   off its chord;
 - rolling: otherwise (a steady flow under a flat surface).
 
-Known limitation (measured, kept as is): the S-bend rule does not separate rolling from cascading robustly.
-With these seeds (D/d = 33) the cascading bed bends 0.036 R against the rolling bed's 0.023 R, below the
-0.04 R rule; with d = 4 mm (720 seeds, D/d = 50) the rolling bed bends 0.061 R and the cascading one 0.051 R,
-so the bend did not grow with Fr at all, while the dynamic angle rose only from 27.8 to 29.7 deg. The
-case keeps its rules and reports the failure rather than a threshold picked after the runs.
+Known limitation (measured, rules kept as they were): the S-bend rule does not separate rolling from
+cascading robustly. Over fills 1-3 the cascading bed (Fr 0.08) bends 0.049, 0.037 and 0.036 R and the
+rolling bed (Fr 3e-3) 0.008, 0.028 and 0.023 R: the cascading mean sits on the 0.04 R rule. The dynamic angle
+separates them cleanly (33.6-35.2 against 24.8-25.7 deg). With d = 4 mm (720 seeds, D/d = 50) the rolling
+bed bent 0.061 R and the cascading one 0.051 R. Averaging longer does not settle it: over 5 s instead of 2 s
+fill 1 of the cascading bed bends 0.027 R. The reason: the largest gap between the cubic and the chord
+sits in the end columns of the surface in most windows, so the measure follows the surface's ends, which
+move from window to window (0.008-0.030 R over 1-2 s windows of one steady rolling run). A better S-shape
+measure would ignore the ends, e.g. the difference of the upper and lower thirds' slopes; it has to be
+fixed and checked on synthetic beds before it meets new runs. The case reports the failure rather than
+a threshold picked after the runs.
 """
 from __future__ import annotations
 
@@ -42,6 +49,9 @@ SAMPLE_EVERY = 0.05
 # needs ~5 s to reach its angle of repose; the faster drums reach a steady flow within a second.
 CASES = [(1e-4, "slumping", 10.0), (3e-3, "rolling", 4.0), (8e-2, "cascading", 4.0), (0.6, "cataracting", 4.0)]
 AIRBORNE_MIN, QUIET_MIN, BEND_MIN = 0.03, 0.25, 0.04
+# Each Froude number runs from three random fills; a regime counts only if all three read right. One fill's
+# verdict can be chance: the S-bend of the same case spread 0.036-0.049 R over fills (0.008-0.028 R rolling).
+SEEDS = (1, 2, 3)
 
 
 def omega_of(froude: float) -> float:
@@ -135,22 +145,30 @@ def run(out: Path, fast: bool) -> CaseResult:
     rows, hits = [], 0
     fig, ax = figure("Rotating drum regimes", "Froude number", "dynamic angle (deg)")
     for froude, expected, duration in CASES:
-        _, frames = run_design(drum_design(froude, duration), every=SAMPLE_EVERY)
-        regime, s = classify(frames, omega_of(froude))
-        hits += regime == expected
-        rows.append(f"| {froude:g} | {expected} | {regime} | {s['angle']:.1f} | {100 * s['quiet']:.0f} % | "
-                    f"{s['bend']:.3f} | {100 * s['airborne']:.1f} % |")
-        ax.plot([froude], [s["angle"]], "o" if regime == expected else "x", ms=9)
-        ax.annotate(regime, (froude, s["angle"]), textcoords="offset points", xytext=(5, 5))
+        regimes = []
+        for seed in SEEDS:
+            design = drum_design(froude, duration)
+            design["run"]["random_seed"] = seed
+            _, frames = run_design(design, every=SAMPLE_EVERY)
+            regime, s = classify(frames, omega_of(froude))
+            regimes.append(regime)
+            rows.append(f"| {froude:g} | {expected} | {seed} | {regime} | {s['angle']:.1f} | "
+                        f"{100 * s['quiet']:.0f} % | {s['bend']:.3f} | {100 * s['airborne']:.1f} % |")
+            ax.plot([froude], [s["angle"]], "o" if regime == expected else "x", ms=9, color="C0")
+        hits += all(r == expected for r in regimes)
+        label = expected if all(r == expected for r in regimes) else "/".join(sorted(set(regimes)))
+        ax.annotate(label, (froude, s["angle"]), textcoords="offset points", xytext=(5, 5))
     ax.set_xscale("log")
     plot = save_figure(fig, out / "validation_drum.png")
-    details = ["| Fr | expected | classified | mean angle (deg) | quiet snapshots | S-bend (R) | airborne |",
-               "|---|---|---|---|---|---|---|", *rows, "",
+    details = ["| Fr | expected | fill seed | classified | mean angle (deg) | quiet snapshots | S-bend (R) | airborne |",
+               "|---|---|---|---|---|---|---|---|", *rows, "",
                f"Drum {2000 * RADIUS:.0f} mm with {LIFTERS} lifters {1000 * LIFTER_HEIGHT:.0f} mm high, {COUNT} "
                f"maize disks (d = {1000 * DIAMETER:.0f} mm, 10 % spread), rolling friction preset; second half of "
                f"each run sampled every {1000 * SAMPLE_EVERY:.0f} ms; angle and bend of the time-averaged surface. Rules: airborne > {100 * AIRBORNE_MIN:.0f} % "
                f"cataracting; K_rel below a tenth of its mean in > {100 * QUIET_MIN:.0f} % of snapshots "
-               f"slumping; cubic bend > {BEND_MIN:g} R cascading; else rolling."]
+               f"slumping; cubic bend > {BEND_MIN:g} R cascading; else rolling. A regime counts only when "
+               f"all {len(SEEDS)} fills (random seeds {', '.join(map(str, SEEDS))}) are classified as expected: "
+               "one run's S-bend varies by about +-0.01 R, as much as the gap between rolling and cascading."]
     return CaseResult("drum", "Rotating drum: regime vs Froude number", f"{hits} of {len(CASES)} regimes",
                       f"{len(CASES)} of {len(CASES)}", hits == len(CASES), plot, details,
                       time.perf_counter() - started)
