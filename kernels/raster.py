@@ -172,26 +172,29 @@ def _draw_strip(center: ti.template(), radius: ti.template(), owner: ti.template
         base = 2 * (owner[p] + 1)
         for y in range(y0, y1 + 1):
             dy = ti.cast(y, ti.f32) + F32(0.5) - cy
-            chord2 = r * r - dy * dy
-            if chord2 >= F32(0.0):
-                # the samples x + 0.5 within the half chord of cx are inside
-                half = ti.sqrt(chord2)
-                x0 = ti.max(ti.cast(ti.ceil(cx - half - F32(0.5)), ti.i32), 0)
-                x1 = ti.min(ti.cast(ti.floor(cx + half - F32(0.5)), ti.i32), width - 1)
-                # interior samples lie within the inner half chord; the rest of the span is outline
-                inner2 = r_inner * r_inner - dy * dy
-                i0 = x1 + 1
-                i1 = x1
-                if inner2 >= F32(0.0):
-                    inner_half = ti.sqrt(inner2)
-                    i0 = ti.max(ti.cast(ti.ceil(cx - inner_half - F32(0.5)), ti.i32), x0)
-                    i1 = ti.min(ti.cast(ti.floor(cx + inner_half - F32(0.5)), ti.i32), x1)
+            if r * r - dy * dy >= F32(0.0):
+                # the samples inside the disk; interior ones lie within the inner chord, the rest is outline
+                x0, x1 = _chord(cx, r * r - dy * dy, 0, width - 1)
+                i0, i1 = _chord(cx, r_inner * r_inner - dy * dy, x0, x1)
                 row = y * width
                 for x in range(x0, x1 + 1):
                     key = base
                     if x >= i0 and x <= i1:
                         key = base + 1
                     sample_key[row + x] = ti.max(sample_key[row + x], key)
+
+
+@ti.func
+def _chord(cx: ti.f32, half2: ti.f32, lo: ti.i32, hi: ti.i32):
+    """Columns x in [lo, hi] whose centre x + 1/2 lies within the half chord sqrt(half2) of cx (on one row);
+    half2 < 0: none (the empty span hi + 1 .. hi)."""
+    x0 = hi + 1
+    x1 = hi
+    if half2 >= F32(0.0):
+        half = ti.sqrt(half2)
+        x0 = ti.max(ti.cast(ti.ceil(cx - half - F32(0.5)), ti.i32), lo)
+        x1 = ti.min(ti.cast(ti.floor(cx + half - F32(0.5)), ti.i32), hi)
+    return x0, x1
 
 
 @ti.func
@@ -211,19 +214,10 @@ def _draw_strip_aa(center: ti.template(), radius: ti.template(), owner: ti.templ
         full = AA_INSIDE | base | 0xFF
         for y in range(y0, y1 + 1):
             dy = ti.cast(y, ti.f32) + F32(0.5) - cy
-            chord2 = reach * reach - dy * dy
-            if chord2 > F32(0.0):
-                half = ti.sqrt(chord2)
-                x0 = ti.max(ti.cast(ti.ceil(cx - half - F32(0.5)), ti.i32), 0)
-                x1 = ti.min(ti.cast(ti.floor(cx + half - F32(0.5)), ti.i32), width - 1)
+            if reach * reach - dy * dy > F32(0.0):
+                x0, x1 = _chord(cx, reach * reach - dy * dy, 0, width - 1)
                 # the solid span [s0, s1] takes ``full``; only the rims on either side need a distance
-                s0 = x1 + 1
-                s1 = x1
-                solid2 = solid * solid - dy * dy
-                if solid > F32(0.0) and solid2 >= F32(0.0):
-                    solid_half = ti.sqrt(solid2)
-                    s0 = ti.max(ti.cast(ti.ceil(cx - solid_half - F32(0.5)), ti.i32), x0)
-                    s1 = ti.min(ti.cast(ti.floor(cx + solid_half - F32(0.5)), ti.i32), x1)
+                s0, s1 = _chord(cx, ti.select(solid > F32(0.0), solid * solid - dy * dy, F32(-1.0)), x0, x1)
                 row = y * width
                 for x in range(x0, s0):
                     _rim_pixel(pixel_key, row + x, ti.cast(x, ti.f32) + F32(0.5) - cx, dy, r, reach, inner, base)

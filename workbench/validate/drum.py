@@ -16,17 +16,18 @@ from the regimes' definitions before any run was judged:
   off its chord;
 - rolling: otherwise (a steady flow under a flat surface).
 
-Known limitation (measured, rules kept as they were): the S-bend rule does not separate rolling from
-cascading robustly. Over fills 1-3 the cascading bed (Fr 0.08) bends 0.049, 0.037 and 0.036 R and the
-rolling bed (Fr 3e-3) 0.008, 0.028 and 0.023 R: the cascading mean sits on the 0.04 R rule. The dynamic angle
-separates them cleanly (33.6-35.2 against 24.8-25.7 deg). With d = 4 mm (720 seeds, D/d = 50) the rolling
-bed bent 0.061 R and the cascading one 0.051 R. Averaging longer does not settle it: over 5 s instead of 2 s
-fill 1 of the cascading bed bends 0.027 R. The reason: the largest gap between the cubic and the chord
-sits in the end columns of the surface in most windows, so the measure follows the surface's ends, which
-move from window to window (0.008-0.030 R over 1-2 s windows of one steady rolling run). A better S-shape
-measure would ignore the ends, e.g. the difference of the upper and lower thirds' slopes; it has to be
-fixed and checked on synthetic beds before it meets new runs. The case reports the failure rather than
-a threshold picked after the runs.
+Known limitation (measured, rules kept as they were): the S-bend rule does not separate rolling from cascading
+robustly. Over fills 1-3 the cascading bed (Fr 0.08) bends 0.049, 0.037 and 0.036 R and the rolling bed (Fr
+3e-3) 0.008, 0.028 and 0.023 R: the cascading mean sits on the 0.04 R rule. The dynamic angle separates them
+cleanly (33.6-35.2 against 24.8-25.7 deg). With d = 4 mm (720 seeds, D/d = 50) the rolling bed bent 0.061 R
+and the cascading one 0.051 R. Averaging longer does not settle it: over 5 s instead of 2 s (10 s runs) the
+cascading fills bend 0.027, 0.026 and 0.038 R and the rolling ones 0.008, 0.028 and 0.019 R, while the angles
+stay apart (34.3-35.3 against 26.7-27.7 deg). The reason: the largest gap between the cubic and the chord sits
+in the end columns of the surface in most windows, so the measure follows the surface's ends, which move from
+window to window (0.008-0.030 R over 1-2 s windows of one steady rolling run). A better S-shape measure would
+ignore the ends, e.g. the difference of the upper and lower thirds' slopes; it has to be fixed and checked on
+synthetic beds before it meets new runs. The case reports the failure rather than a threshold picked after the
+runs.
 """
 from __future__ import annotations
 
