@@ -470,8 +470,9 @@ def resolve_aa(
     """The 1x resolve: a pixel is its particle's outline-to-fill mix, blended over the background by the
     particle's coverage; then boundaries and overlay. Clears both key buffers.
 
-    Works on 2x2 blocks so that, for a video, the same pass also writes the frame as yuv420p (bit-identical
-    to ``rgb_to_yuv420`` of the RGB image): the encoder's input costs no second pass over the frame."""
+    Works on pairs of rows so that, for a video, the same pass also writes the frame as yuv420p
+    (bit-identical to ``rgb_to_yuv420`` of the RGB image): luma per pixel as it is resolved, chroma from
+    the pair's two RGB rows while they are still in cache; the encoder's input costs no second pass."""
     background = fill_color[0]
     half_w = width // 2
     u_base = width * height

@@ -3,8 +3,9 @@
 Particles are filled disks with a darker outline band around each particle's pebble union. With
 ``supersample=1`` (the default) their edges are anti-aliased by analytic coverage at pixel resolution (16
 levels); with 2..8 each pixel averages ``supersample``² samples. Boundaries are exact segments and arcs at
-their pose, anti-aliased by analytic coverage; the overlay (title, time, metrics, scale bar, colour bar) is blended on top. y up in the world is
-up in the image. The view is fixed at the first frame, so a whole video shares one scale.
+their pose, anti-aliased by analytic coverage; the overlay (title, time, metrics, scale bar, colour bar) is
+blended on top. y up in the world is up in the image. The view is fixed at the first frame, so a whole
+video shares one scale.
 """
 from __future__ import annotations
 
@@ -164,7 +165,8 @@ def _packed_palette(palette: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     cached = _PACKED.get(id(palette))
     if cached is None or cached[0] is not palette:
         colors = np.asarray(palette, dtype=np.float64).reshape(-1, 3)
-        cached = (palette, pack_rgb(colors.astype(np.uint8)), pack_rgb(np.round(colors * OUTLINE_SHADE).astype(np.uint8)))
+        outline = np.round(colors * OUTLINE_SHADE).astype(np.uint8)
+        cached = (palette, pack_rgb(colors.astype(np.uint8)), pack_rgb(outline))
         _PACKED[id(palette)] = cached
     return cached[1], cached[2]
 
@@ -325,8 +327,9 @@ class FrameRenderer:
                               width, height, raster.lanes(), image.reshape(-1), int(want_yuv),
                               yuv420 if want_yuv else self._no_yuv, tiles, tiles_x)
         else:
-            raster.resolve(self._sample_key, self._line_key, sample_key_colors(palette[color_index]), pack_rgb(walls.body_color),
-                           overlay, width, height, s, raster.lanes(), image.reshape(-1))
+            raster.resolve(self._sample_key, self._line_key, sample_key_colors(palette[color_index]),
+                           pack_rgb(walls.body_color), overlay, width, height, s, raster.lanes(),
+                           image.reshape(-1))
         return image
 
     def _rasterise_pebbles(self, snapshot: Snapshot) -> None:
@@ -354,7 +357,6 @@ class FrameRenderer:
             np.ascontiguousarray(snapshot.pebble_owner, dtype=np.int32), xmin, ymax, to_samples, min_radius,
             strip_rows, span, np.empty(strips + 1, dtype=np.int32), center, sorted_radius, owner, first, last,
         )
-        radius = sorted_radius
-        raster.rasterise_disks(center, radius, owner, first, last, strip_rows,
+        raster.rasterise_disks(center, sorted_radius, owner, first, last, strip_rows,
                                EDGE_BAND_PX if s == 1 else max(1.0, 0.6 * s), self.resolution[0] * s, rows,
                                raster.lanes(), self._sample_key, s == 1)

@@ -108,6 +108,8 @@ class OverlayPainter:
         self._dynamic_rects: list[Rect] = []
         self._dynamic_key: tuple | None = None
         self._title_bottom = self.margin
+        self._static_tiles: np.ndarray | None = None
+        self._static_tiles_for: tuple | None = None  # (static key, tile shift) the tiles were made for
 
     def px(self, size: float) -> int:
         return max(int(round(size * self.unit)), 8)
@@ -207,7 +209,7 @@ class OverlayPainter:
     def tiles(self, shift: int) -> np.ndarray:
         """(tiles_y, tiles_x) int32: 1 where a (1 << shift)-pixel square tile may hold overlay pixels."""
         size = 1 << shift
-        if getattr(self, "_static_tiles_for", None) != (self._static_key, shift):
+        if self._static_tiles is None or self._static_tiles_for != (self._static_key, shift):
             ty, tx = -(-self.height // size), -(-self.width // size)
             alpha = np.zeros((ty * size, tx * size), dtype=bool)
             alpha[: self.height, : self.width] = self.static[..., 3] != 0

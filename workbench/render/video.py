@@ -24,8 +24,9 @@ from workbench.snapshot import Snapshot
 
 # Speed first: ultrafast encodes 720p several times faster than real time; crf 23 keeps flat-coloured DEM
 # frames crisp. No "-tune zerolatency": it turns off x264's frame threads (measured 270 -> 205 fps at 720p
-# on 2 cores) and a file needs no low latency. Frames arrive as yuv420p converted by a parallel Taichi
-# kernel (kernels.raster.rgb_to_yuv420), so ffmpeg skips its single-threaded RGB conversion (158 -> 270 fps).
+# on 2 cores) and a file needs no low latency. Frames arrive as yuv420p, written by the renderer's resolve
+# pass (append_snapshot) or converted by a parallel Taichi kernel (append of RGB frames,
+# kernels.raster.rgb_to_yuv420), so ffmpeg skips its single-threaded RGB conversion (158 -> 270 fps).
 H264_OPTIONS = ["-preset", "ultrafast", "-crf", "23", "-movflags", "+faststart"]
 # The encoder runs at a lower CPU priority than the renderer that feeds it: on 2 cores the two compete, and a
 # descheduled Taichi worker stalls a whole parallel kernel, while the encoder only has to keep up on average
@@ -53,7 +54,8 @@ class FFmpegEncoder:
         if nice:
             command = [nice, "-n", str(ENCODER_NICENESS), *command]
         self._log = tempfile.TemporaryFile()
-        self._process = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=self._log)
+        self._process = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
+                                         stderr=self._log)
 
     def send(self, frame: np.ndarray) -> None:
         self._process.stdin.write(memoryview(frame))
