@@ -60,10 +60,11 @@ def main(argv: list[str] | None = None) -> None:
             state_path = timing.prepare_state(DECK, tag, {"nx": nx, "nrows": nrows})
             state = peer_lammps.read_data(state_path)
         scene = cases.box_scene(state)
-        serial = timing.use_serial(args, scene.n_particles)
+        serial, lanes = timing.stepper_for(args, scene.n_particles)
         result = timing.CaseResult(case=f"settled bed {n // 1000}k", particles=scene.n_particles,
-                                   steps=args.steps, stepper=timing.stepper_name(serial, args))
-        engine = timing.bench_engine(scene.n_particles, args.arch, args.precision, args.threads, serial=serial)
+                                   steps=args.steps, stepper=timing.stepper_name(serial, lanes, args))
+        engine = timing.bench_engine(scene.n_particles, args.arch, args.precision, args.threads, serial=serial,
+                                   lanes=lanes)
         if args.synthetic:  # let the touching lattice sit down under gravity first
             engine.load(scene)
             engine.step(2000)

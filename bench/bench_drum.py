@@ -25,10 +25,11 @@ def main(argv: list[str] | None = None) -> None:
     state_path = timing.prepare_state(DECK, tag, {"R": RADIUS, "omega": OMEGA})
     state = peer_lammps.read_data(state_path)
     scene = cases.drum_scene(state, RADIUS, OMEGA)
-    serial = timing.use_serial(args, scene.n_particles)
+    serial, lanes = timing.stepper_for(args, scene.n_particles)
     result = timing.CaseResult(case="rotating drum 10k", particles=scene.n_particles, steps=args.steps,
-                               stepper=timing.stepper_name(serial, args))
-    engine = timing.bench_engine(scene.n_particles, args.arch, args.precision, args.threads, serial=serial)
+                               stepper=timing.stepper_name(serial, lanes, args))
+    engine = timing.bench_engine(scene.n_particles, args.arch, args.precision, args.threads, serial=serial,
+                                   lanes=lanes)
     result.ours, result.rebuilds = timing.time_engine(engine, scene, args.steps, args.repeats)
     print(f"[ours] {result.case}: {result.ours}", flush=True)
     if not args.no_lammps:

@@ -3,9 +3,9 @@
     TI_SKIP_VERSION_CHECK=ON python -m bench.bench_meter [DESIGN.yaml] [--set key=value ...] [--duration 2]
 
 No LAMMPS deck matches a seed meter (moving cell wheel, inlet, release line), so there is no peer ratio: the
-bench reports what a designer waits for. For each stepper (the serial single-launch one, which `workbench`
-picks for CPU runs up to workbench.scene.SERIAL_MAX_PARTICLES seeds, and the parallel one) it runs a warm-up,
-then ``--duration`` simulated seconds frame by frame (``Simulation.advance`` per output frame, as
+bench reports what a designer waits for. For each stepper (the single-launch one on one thread, "serial", on all
+cores, "lanes", and the parallel one; workbench.scene.choose_stepper says which `workbench run` takes) it runs
+a warm-up, then ``--duration`` simulated seconds frame by frame (``Simulation.advance`` per output frame, as
 ``workbench.run`` does) and prints: seeds alive, steps per second, particle-steps per second, the real-time
 factor (simulated / wall seconds), and the share of the wall time spent in the engine's step against the
 host side (inlet feeding, sensors, health checks). Writes bench/results/NAME.md and .json.
@@ -28,17 +28,12 @@ DEFAULT_DESIGN = Path(__file__).resolve().parents[1] / "designs" / "cell_wheel_m
 
 def time_meter(path: Path, overrides: list[str], stepper: str, warmup: float, duration: float) -> dict:
     """One stepper on one design: the figures of the table (see the module docstring)."""
-    import workbench.scene as scene_module
     from workbench.config import load_design
+    from kernels.runtime import thread_count
     from workbench.simulation import Simulation
 
-    saved = scene_module.SERIAL_MAX_PARTICLES
-    scene_module.SERIAL_MAX_PARTICLES = 1 << 40 if stepper == "serial" else -1
-    try:
-        design = load_design(path, overrides)
-        sim = Simulation(design)
-    finally:
-        scene_module.SERIAL_MAX_PARTICLES = saved
+    design = load_design(path, [*overrides, f"run.stepper={stepper}"])
+    sim = Simulation(design)
     interval = design.output.snapshot_interval or 1.0 / design.output.fps
     engine = sim.engine
     stepped = {"seconds": 0.0}
@@ -70,7 +65,8 @@ def time_meter(path: Path, overrides: list[str], stepper: str, warmup: float, du
     engine.step = step
     steps = engine.step_count - s0
     return {
-        "stepper": "serial" if engine.config.serial else "parallel, 2 threads",
+        "stepper": (f"lanes, {engine.config.lanes} threads" if engine.config.lanes > 1 else
+                    "serial" if engine.config.serial else f"parallel, {thread_count()} threads"),
         "seeds_alive_mean": float(sum(alive) / len(alive)), "seeds_alive_max": int(max(alive)),
         "dt": engine.dt, "steps": steps, "simulated_s": sim.time - t0, "wall_s": wall,
         "steps_per_s": steps / wall, "particle_steps_per_s": particle_steps / wall,
@@ -84,10 +80,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--set", dest="overrides", action="append", default=[], help="override key=value")
     parser.add_argument("--warmup", type=float, default=1.0, help="simulated seconds before timing (default 1)")
     parser.add_argument("--duration", type=float, default=2.0, help="simulated seconds timed (default 2)")
-    parser.add_argument("--stepper", choices=["both", "serial", "parallel"], default="both")
+    parser.add_argument("--stepper", choices=["all", "auto", "serial", "lanes", "parallel"], default="all",
+                        help="all: serial, lanes and parallel in turn; auto: what `workbench run` picks")
     parser.add_argument("--name", default="meter", help="results file name (bench/results/NAME.md/json)")
     args = parser.parse_args(argv)
-    steppers = ["serial", "parallel"] if args.stepper == "both" else [args.stepper]
+    steppers = ["serial", "lanes", "parallel"] if args.stepper == "all" else [args.stepper]
     rows = [time_meter(Path(args.design), args.overrides, s, args.warmup, args.duration) for s in steppers]
 
     header = ("| stepper | seeds alive (mean / max) | dt (us) | steps/s | particle-steps/s | real-time factor | "

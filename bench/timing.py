@@ -67,9 +67,10 @@ def engine_arguments(ap, name: str) -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--arch", default="cpu")
-    ap.add_argument("--stepper", choices=["auto", "serial", "parallel"], default="auto",
-                    help="auto: what `workbench run` picks for the case's size (workbench.scene.serial_stepper); "
-                         "serial: one single-threaded launch per step(n); parallel: --threads threads")
+    ap.add_argument("--stepper", choices=["auto", "serial", "lanes", "parallel"], default="auto",
+                    help="auto: what `workbench run` picks for the case's size (workbench.scene.choose_stepper); "
+                         "serial: one single-threaded launch per step(n); lanes: that launch on --threads "
+                         "threads; parallel: a parallel loop per phase on --threads threads")
     ap.add_argument("--serial", dest="stepper", action="store_const", const="serial", help="= --stepper serial")
     ap.add_argument("--precision", default="f64")
     ap.add_argument("--no-lammps", action="store_true", help="time this engine only")
@@ -77,13 +78,13 @@ def engine_arguments(ap, name: str) -> None:
 
 
 def bench_engine(n: int, arch: str = "cpu", precision: str = "f64", threads: int | None = 2,
-                 neighbors: int = 12, serial: bool = False):
+                 neighbors: int = 12, serial: bool = False, lanes: int = 1):
     """An engine sized for an n-disk bench case with a few walls (one per process and configuration)."""
     from kernels.config import EngineConfig
     from kernels.engine import shared_engine
 
     cfg = EngineConfig(particles=n, primitives=8, bodies=2, materials=2, neighbors=neighbors, wall_neighbors=4,
-                       cells=1 << 22, chunks=16, serial=serial)
+                       cells=1 << 22, chunks=16, serial=serial, lanes=lanes)
     return shared_engine(cfg, arch=arch, precision=precision, threads=threads)
 
 
@@ -106,22 +107,23 @@ def _fmt(x: float | None, spec: str = ".3g") -> str:
     return "—" if x is None else format(x, spec)
 
 
-def use_serial(args, particles: int) -> bool:
-    """Whether this case runs the serial stepper, per --stepper (auto: the workbench's own choice)."""
-    from workbench.scene import serial_stepper
+def stepper_for(args, particles: int) -> tuple[bool, int]:
+    """(serial, lanes) of this case's engine, per --stepper (auto: the workbench's own choice)."""
+    from workbench.scene import choose_stepper
 
-    if args.stepper == "auto":
-        return serial_stepper(args.arch, particles)
-    return args.stepper == "serial"
+    return choose_stepper(args.arch, particles, args.threads, args.stepper)
 
 
-def stepper_name(serial: bool, args) -> str:
+def stepper_name(serial: bool, lanes: int, args) -> str:
+    if lanes > 1:
+        return f"lanes, {lanes} threads"
     return "serial" if serial else f"parallel, {args.threads} threads"
 
 
 def engine_label(args) -> str:
     """How our engine ran: the stepper the workbench picks per size, the serial one or the parallel one."""
-    return {"auto": "stepper as `workbench run` picks it", "serial": "serial stepper"}.get(
+    return {"auto": "stepper as `workbench run` picks it", "serial": "serial stepper",
+            "lanes": f"lanes stepper, {args.threads} threads"}.get(
         args.stepper, f"{args.threads} threads")
 
 

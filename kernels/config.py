@@ -23,13 +23,17 @@ class EngineConfig:
     chunks: int = 64  # deterministic reduction blocks for body loads and wear
     normal: str = "linear"
     rolling: str = "none"
-    serial: bool = False  # all steps of step(n) in one single-threaded launch (small scenes on a CPU)
+    serial: bool = False  # all steps of step(n) in one launch, no thread-pool hand-off per loop (CPU)
+    lanes: int = 1  # threads sharing that launch (serial only, CPU only, at most the runtime's threads)
 
     def __post_init__(self) -> None:
         if self.normal not in NORMAL_MODELS:
             raise ValueError(f"normal law {self.normal!r} unknown; use one of {NORMAL_MODELS}")
         if self.rolling not in ROLLING_MODELS:
             raise ValueError(f"rolling law {self.rolling!r} unknown; use one of {ROLLING_MODELS}")
+        if self.lanes < 1 or (self.lanes > 1 and not self.serial):
+            raise ValueError(f"lanes={self.lanes}: lanes are the threads of the single-launch stepper, so "
+                             "use lanes >= 1, and lanes > 1 only with serial=True")
 
     @property
     def pebble_capacity(self) -> int:

@@ -12,12 +12,12 @@ from dataclasses import dataclass
 import numpy as np
 import taichi as ti
 
-from kernels.fields import STATE_FIELDS, CapacityError, EngineConfig, allocate
+from kernels.fields import BAR_ABORT, BAR_LIMIT, STATE_FIELDS, CapacityError, EngineConfig, allocate
 from kernels.forces import ForcesMixin
 from kernels.materials import COL, collision_time, pair_table
-from kernels.runtime import ensure_init
+from kernels.runtime import ensure_init, thread_count
 from kernels.scene import ARC, Scene
-from kernels.stepper import STATE_COLUMNS, StepperMixin
+from kernels.stepper import SPIN_LIMIT, STATE_COLUMNS, StepperMixin
 
 
 @dataclass(frozen=True)
@@ -61,8 +61,16 @@ def primitive_adjacency(kind: np.ndarray, data: np.ndarray, body: np.ndarray, to
 class Engine(StepperMixin, ForcesMixin):
     def __init__(self, config: EngineConfig | None = None, arch: str | None = None, precision: str | None = None,
                  threads: int | None = None):
-        ensure_init(arch=arch, precision=precision, threads=threads)
+        state = ensure_init(arch=arch, precision=precision, threads=threads)
         self.config = config or EngineConfig()
+        if self.config.lanes > 1:
+            if state["arch"] != "cpu":
+                raise ValueError(f"EngineConfig.lanes={self.config.lanes} needs a CPU runtime (this one runs "
+                                 f"{state['arch']}); on a GPU use the parallel stepper (serial=False, lanes=1)")
+            if self.config.lanes > thread_count():
+                raise ValueError(f"EngineConfig.lanes={self.config.lanes} exceeds the runtime's "
+                                 f"{thread_count()} CPU threads: lanes would wait for lanes that never run; "
+                                 "use lanes <= threads")
         self.normal = self.config.normal
         self.rolling = self.config.rolling
         self.fields = allocate(self.config)
@@ -104,6 +112,7 @@ class Engine(StepperMixin, ForcesMixin):
 
         for f in self.fields.values():  # clear everything, including history and accumulators
             f.fill(0)
+        self.barrier[BAR_LIMIT] = SPIN_LIMIT
         mass = np.asarray(scene.mass, float)
         inertia = np.asarray(scene.inertia, float)
         put("x", scene.position, n)
@@ -204,7 +213,11 @@ class Engine(StepperMixin, ForcesMixin):
         if self.config.serial:
             while n > 0:
                 chunk = min(n, 20000)  # bounded, so capacity overflows are reported soon after they happen
-                self._step_many(self.step_count, self.dt, chunk)
+                if self.config.lanes > 1:
+                    self._step_lanes(self.step_count, self.dt, chunk, self.config.lanes)
+                    self._check_lanes()
+                else:
+                    self._step_many(self.step_count, self.dt, chunk)
                 self.step_count += chunk
                 n -= chunk
                 self.check_capacity()
@@ -217,6 +230,14 @@ class Engine(StepperMixin, ForcesMixin):
                 self._step_rebuild()
             self._step_forces(self.dt)
         self.check_capacity()
+
+    def _check_lanes(self) -> None:
+        if self.barrier[BAR_ABORT]:
+            self.barrier.fill(0)
+            raise RuntimeError(
+                f"the {self.config.lanes} lanes of the single-launch stepper did not all run at once (a lane "
+                "waited at a barrier for tens of seconds), so this state is lost; the CPU thread pool has "
+                "fewer free threads than lanes. Load the scene again with EngineConfig.lanes=1 or fewer lanes")
 
     def activate(self, ids: np.ndarray, positions: np.ndarray, velocities: np.ndarray | None = None,
                  angles: np.ndarray | None = None) -> None:

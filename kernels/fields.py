@@ -11,6 +11,10 @@ from kernels.config import CapacityError, EngineConfig  # noqa: F401  (re-export
 from kernels.materials import PAIR_COLUMNS
 
 
+# word indices into the barrier field: the spin limit (read-only while stepping), generation, abort, count
+BAR_LIMIT, BAR_GEN, BAR_ABORT, BAR_COUNT, BARRIER_WORDS = 1, 16, 17, 32, 48
+
+
 def slot_field(dtype, pebbles: int, slots: int, buffers: int = 0, vector: int = 0):
     """A per-(pebble, slot) field, indexed [q, s] (or [buffer, q, s]) but stored slot-major: the pebble index
     runs fastest in memory, so a pass over the pebbles reads slot s of neighbouring pebbles from one cache
@@ -40,6 +44,9 @@ def allocate(cfg: EngineConfig) -> dict[str, object]:
         scalar(name, ti.i32)
     for name in ("grid_h", "skin", "max_disp", "travel", "travel_rate", "wear_coefficient"):
         scalar(name)
+    # the lanes stepper's barrier: generation, abort flag and arrival count, 64 bytes away from any
+    # other field, so lanes polling it never steal the cache line of a scalar that the working lanes read
+    f["barrier"] = ti.field(ti.i32, shape=BARRIER_WORDS)
     f["grid_origin"] = ti.Vector.field(2, float, shape=())
     f["gravity"] = ti.Vector.field(2, float, shape=())
     f["domain"] = ti.Vector.field(4, float, shape=())
@@ -106,6 +113,8 @@ def allocate(cfg: EngineConfig) -> dict[str, object]:
     f["bcenter"] = ti.Vector.field(2, float, shape=b)  # current rotation centre (world)
     f["bvel"] = ti.Vector.field(2, float, shape=b)
     f["btheta"] = ti.field(float, shape=b)
+    f["bcos"] = ti.field(float, shape=b)  # cos and sin of btheta, once per step rather than per wall contact
+    f["bsin"] = ti.field(float, shape=b)
     f["bomega"] = ti.field(float, shape=b)
 
     # cumulative loads, per reduction chunk (summed in fixed order on the host)

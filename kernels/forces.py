@@ -9,55 +9,77 @@ from kernels import laws
 @ti.data_oriented
 class ForcesMixin:
     @ti.func
-    def _pair_contacts(self, dt):
-        """Every pair contact once, by its lower-id pebble a, into the pair's slot (a, s)."""
+    def _pair_contact(self, a, dt):
+        """The pair contacts that pebble a owns (its half list: partners of higher id), each once, into the
+        pair's slot (a, s).
+
+        Everything of pebble a and its particle is read once into locals before the slot loop, and each
+        slot's results are stored once: Taichi caches loop-invariant field reads itself only in serial
+        loops, and inside a parallel loop (the lanes stepper) the compiler cannot tell a store to c_force
+        from a read of ppos, so it re-reads every field after every store (1.6x slower, measured)."""
         cur = self.current[None]
-        for a in range(self.n_pebbles[None]):
-            oa = self.owner[a]
-            live_a = self.alive[oa]
-            for s in range(self.ncount[cur, a]):
-                b = self.nlist[cur, a, s]
-                ob = self.owner[b]
-                self.c_force[a, s] = ti.Vector([0.0, 0.0])
-                self.c_torque_a[a, s] = 0.0
-                self.c_torque_b[a, s] = 0.0
-                self.c_fn[a, s] = 0.0
-                self.c_energy[a, s] = 0.0
-                if not (live_a and self.alive[ob]):
-                    continue
-                d = self.ppos[a] - self.ppos[b]
+        oa = self.owner[a]
+        live_a = self.alive[oa]
+        pa = self.ppos[a]
+        rad_a = self.prad[a]
+        va = self.pvel[a]
+        wa = self.wp[oa]
+        mass_a = self.mass[oa]
+        inertia_a = self.inertia[oa]
+        mat_a = self.mat[oa]
+        arm_a = pa - self.x[oa]
+        for s in range(self.ncount[cur, a]):
+            b = self.nlist[cur, a, s]
+            ob = self.owner[b]
+            f_ab = ti.Vector([0.0, 0.0])
+            torque_a = 0.0
+            torque_b = 0.0
+            fn_abs = 0.0
+            energy = 0.0
+            if live_a and self.alive[ob]:
+                pb = self.ppos[b]
+                rad_b = self.prad[b]
+                d = pa - pb
                 dist = d.norm()
-                overlap = self.prad[a] + self.prad[b] - dist
+                overlap = rad_a + rad_b - dist
                 if overlap <= 0.0 or dist <= 0.0:
                     self._store_history(self.h_ft, self.h_on, self.h_roll, self.h_dmax, a, s, 0, 0.0, 0.0, 0.0)
-                    continue
-                n = d / dist
-                t = ti.Vector([-n[1], n[0]])
-                ra = -(self.prad[a] - 0.5 * overlap) * n
-                rb = (self.prad[b] - 0.5 * overlap) * n
-                v_rel = (self.pvel[a] + laws.cross_w(self.wp[oa], ra)) - (self.pvel[b] + laws.cross_w(self.wp[ob], rb))
-                v_n = v_rel.dot(n)
-                v_t = v_rel.dot(t)
-                m_eff = self.mass[oa] * self.mass[ob] / (self.mass[oa] + self.mass[ob])
-                i_eff = self.inertia[oa] * self.inertia[ob] / (self.inertia[oa] + self.inertia[ob])
-                r_eff = self.prad[a] * self.prad[b] / (self.prad[a] + self.prad[b])
-                roll_old = 0.0
-                dmax_old = 0.0
-                if ti.static(self.rolling == "spring"):
-                    roll_old = self.h_roll[cur, a, s]
-                if ti.static(self.normal == "hysteretic"):
-                    dmax_old = self.h_dmax[cur, a, s]
-                f_n, f_t, m_roll, ft, roll, dmax = self._contact(
-                    self.mat[oa], self.mat[ob], overlap, v_n, v_t, self.wp[oa] - self.wp[ob], r_eff, m_eff,
-                    i_eff, self.h_ft[cur, a, s], roll_old, dmax_old, dt)
-                if self.h_on[cur, a, s] == 0:
-                    self.c_energy[a, s] = 0.5 * m_eff * v_n * v_n
-                self._store_history(self.h_ft, self.h_on, self.h_roll, self.h_dmax, a, s, 1, ft, roll, dmax)
-                f_ab = f_n * n + f_t * t
-                self.c_force[a, s] = f_ab
-                self.c_fn[a, s] = ti.abs(f_n)
-                self.c_torque_a[a, s] = laws.cross2(self.ppos[a] - self.x[oa] + ra, f_ab) + m_roll
-                self.c_torque_b[a, s] = laws.cross2(self.ppos[b] - self.x[ob] + rb, -f_ab) - m_roll
+                else:
+                    n = d / dist
+                    t = ti.Vector([-n[1], n[0]])
+                    ra = -(rad_a - 0.5 * overlap) * n
+                    rb = (rad_b - 0.5 * overlap) * n
+                    wb = self.wp[ob]
+                    v_rel = (va + laws.cross_w(wa, ra)) - (self.pvel[b] + laws.cross_w(wb, rb))
+                    v_n = v_rel.dot(n)
+                    v_t = v_rel.dot(t)
+                    mass_b = self.mass[ob]
+                    inertia_b = self.inertia[ob]
+                    m_eff = mass_a * mass_b / (mass_a + mass_b)
+                    i_eff = inertia_a * inertia_b / (inertia_a + inertia_b)
+                    r_eff = rad_a * rad_b / (rad_a + rad_b)
+                    roll_old = 0.0
+                    dmax_old = 0.0
+                    if ti.static(self.rolling == "spring"):
+                        roll_old = self.h_roll[cur, a, s]
+                    if ti.static(self.normal == "hysteretic"):
+                        dmax_old = self.h_dmax[cur, a, s]
+                    was_on = self.h_on[cur, a, s]
+                    f_n, f_t, m_roll, ft, roll, dmax = self._contact(
+                        mat_a, self.mat[ob], overlap, v_n, v_t, wa - wb, r_eff, m_eff,
+                        i_eff, self.h_ft[cur, a, s], roll_old, dmax_old, dt)
+                    if was_on == 0:
+                        energy = 0.5 * m_eff * v_n * v_n
+                    self._store_history(self.h_ft, self.h_on, self.h_roll, self.h_dmax, a, s, 1, ft, roll, dmax)
+                    f_ab = f_n * n + f_t * t
+                    fn_abs = ti.abs(f_n)
+                    torque_a = laws.cross2(arm_a + ra, f_ab) + m_roll
+                    torque_b = laws.cross2(pb - self.x[ob] + rb, -f_ab) - m_roll
+            self.c_force[a, s] = f_ab
+            self.c_torque_a[a, s] = torque_a
+            self.c_torque_b[a, s] = torque_b
+            self.c_fn[a, s] = fn_abs
+            self.c_energy[a, s] = energy
 
     @ti.func
     def _pebble_load(self, q, o, dt):
@@ -152,19 +174,19 @@ class ForcesMixin:
         return force, torque, fmax, emax
 
     @ti.func
-    def _accumulate_loads(self, dt):
+    def _load_chunk(self, c, dt):
+        """Body loads and wear of reduction chunk c: its pebbles' wall contacts, summed in index order."""
         cur = self.current[None]
-        for c in range(self.n_chunks[None]):
-            lo = c * self.chunk_size[None]
-            hi = ti.min(lo + self.chunk_size[None], self.n_pebbles[None])
-            for q in range(lo, hi):
-                if self.alive[self.owner[q]]:
-                    for s in range(self.wcount[cur, q]):
-                        if self.hw_on[cur, q, s]:
-                            k = self.wlist[cur, q, s]
-                            b = self.pbody[k]
-                            self.acc_impulse[c, b] += dt * self.wl_force[q, s]
-                            self.acc_angular_impulse[c, b] += dt * self.wl_torque[q, s]
-                            self.acc_work[c, b] += dt * self.wl_power[q, s]
-                            self.acc_wear[c, k] += self.wl_wear[q, s]
-                            self.acc_impact[c, k] += self.wl_impact[q, s]
+        lo = c * self.chunk_size[None]
+        hi = ti.min(lo + self.chunk_size[None], self.n_pebbles[None])
+        for q in range(lo, hi):
+            if self.alive[self.owner[q]]:
+                for s in range(self.wcount[cur, q]):
+                    if self.hw_on[cur, q, s]:
+                        k = self.wlist[cur, q, s]
+                        b = self.pbody[k]
+                        self.acc_impulse[c, b] = self.acc_impulse[c, b] + dt * self.wl_force[q, s]
+                        self.acc_angular_impulse[c, b] = self.acc_angular_impulse[c, b] + dt * self.wl_torque[q, s]
+                        self.acc_work[c, b] = self.acc_work[c, b] + dt * self.wl_power[q, s]
+                        self.acc_wear[c, k] = self.acc_wear[c, k] + self.wl_wear[q, s]
+                        self.acc_impact[c, k] = self.acc_impact[c, k] + self.wl_impact[q, s]

@@ -33,7 +33,7 @@ def ensure_init(arch: str | None = None, precision: str | None = None, threads: 
     arch_obj = {"cpu": ti.cpu, "cuda": ti.cuda, "gpu": ti.gpu, "vulkan": ti.vulkan}[arch]
     fp = {"f64": ti.f64, "f32": ti.f32}[precision]
     kwargs: dict[str, object] = dict(
-        arch=arch_obj, default_fp=fp, offline_cache=True, log_level=ti.WARN, random_seed=0,
+        arch=arch_obj, default_fp=fp, offline_cache=True, log_level=ti.WARN, random_seed=0, fast_math=False,
     )
     if threads is not None and arch == "cpu":
         kwargs["cpu_max_num_threads"] = int(threads)

@@ -1,22 +1,33 @@
-"""The time step as one Taichi kernel: kick-drift, poses, neighbour rebuild, contact forces, kick, loads.
+"""The time step as Taichi kernels: kick-drift, poses, neighbour rebuild, contact forces, kick, loads.
 
 Velocity Verlet (kick-drift-kick) with forces evaluated once per step. Neighbour lists are *half* lists:
 the lower-id pebble of a pair owns it, computes its contact once per step from its own history and stores
 the result in the pair's slot; every pebble then gathers its contacts in increasing partner id (reverse
 list first, then its own list), so no force is scattered with atomics and results are identical for any
-thread count. Rebuild loops have trip count ``n * rebuild`` so a step without a rebuild skips them at no cost.
+thread count and for each of the three ways of running a step: the parallel kernels (one parallel loop per
+phase, three launches a step), the serial kernel (n steps in one launch on one thread) and the lanes kernel
+(n steps in one launch on several CPU threads that meet at a barrier between phases).
 """
 
 import taichi as ti
 
 from kernels import laws
+from kernels.fields import BAR_ABORT, BAR_COUNT, BAR_GEN, BAR_LIMIT
 from kernels.materials import COL
 
 SCAN_BLOCK = 256  # cells per block of the parallel prefix sum (fields.allocate sizes block_sum by it)
+LANE_CHUNK = 512  # iterations per chunk of Taichi's CPU range-for (its minimum; see _step_lanes)
+SPIN_LIMIT = 1 << 30  # barrier polls before a lane gives up (tens of seconds: a lane that never started)
 STATE_COLUMNS = 10  # Engine.state read-back: x (2), v (2), theta, w, alive, released, peak force, peak energy
 C_K, C_KT, C_DAMP, C_CT = COL["stiffness"], COL["tangential_ratio"], COL["damping_ratio"], COL["tangential_damping"]
 C_MU, C_MUR, C_E, C_G, C_REST = (COL["friction"], COL["rolling_friction"], COL["youngs_effective"],
                                  COL["shear_effective"], COL["restitution"])
+
+
+@ti.func
+def _span(n, lane, lanes):
+    """Lane ``lane``'s share [lo, hi) of range(n) in ``lanes`` equal contiguous parts (lane 0 of 1: all)."""
+    return lane * n // lanes, (lane + 1) * n // lanes
 
 
 @ti.data_oriented
@@ -47,13 +58,15 @@ class StepperMixin:
             self.bcenter[b] = ti.Vector([m[0], m[1]]) + disp
             self.bvel[b] = vel
             self.btheta[b] = theta
+            self.bcos[b] = ti.cos(theta)
+            self.bsin[b] = ti.sin(theta)
             self.bomega[b] = w
 
     @ti.func
     def _closest_wall(self, k, p):
         """Closest point (world), position flag (0 interior, 1/2 endpoint) and distance of primitive k."""
         b = self.pbody[k]
-        c, s = ti.cos(self.btheta[b]), ti.sin(self.btheta[b])
+        c, s = self.bcos[b], self.bsin[b]
         m = self.motion[b]
         c0 = ti.Vector([m[0], m[1]])
         pb = c0 + laws.rotate(p - self.bcenter[b], c, -s)
@@ -101,20 +114,24 @@ class StepperMixin:
         return f_n, f_t, m_roll, ft, roll, dmax
 
     # ------------------------------------------------------------------ the step
+    # Every phase is a loop over one index space (particles, pebbles, cells, prefix-sum blocks, reduction
+    # chunks) restricted to a lane's share, ``_span(n, lane, lanes)``. The parallel kernels run each phase
+    # with lane 0 of 1 as a top-level (parallel) loop; the serial kernel runs them all in one thread; the
+    # lanes kernel runs them in ``lanes`` threads at once, which meet at a barrier between phases.
     # The parallel step is three launches: a rebuild is decided by the drift, and a kernel whose rebuild
     # loops have trip count 0 still pays one thread-pool hand-off per loop (6 loops, ~50 us each on an idle
     # 2-core VM: a fifth of a 10k-disk step). The host reads the flag between the launches.
     @ti.kernel
     def _step_drift(self, t_new: float, dt: float, step: ti.i32):
-        self._drift(t_new, dt, step)
+        self._drift(t_new, dt, step, 0, 1, False)
 
     @ti.kernel
     def _step_rebuild(self):
-        self._rebuild_lists()
+        self._rebuild_lists(0, 1, False)
 
     @ti.kernel
     def _step_forces(self, dt: float):
-        self._forces(dt)
+        self._forces(dt, 0, 1, False)
 
     @ti.kernel
     def _step_many(self, step0: ti.i32, dt: float, n: ti.i32):
@@ -122,126 +139,214 @@ class StepperMixin:
         each parallel loop costs more than the work, so one thread doing everything is several times faster."""
         ti.loop_config(serialize=True)
         for k in range(n):
-            self._advance((step0 + k + 1) * dt, dt, step0 + k + 1)
+            self._advance((step0 + k + 1) * dt, dt, step0 + k + 1, 0, 1, False)
+
+    @ti.kernel
+    def _step_lanes(self, step0: ti.i32, dt: float, n: ti.i32, lanes: ti.i32):
+        """n steps in one launch run by ``lanes`` CPU threads at once, each on its share of every phase.
+
+        Taichi's CPU backend hands a range-for out in chunks of LANE_CHUNK iterations to its pool threads, so
+        the first iteration of chunk c is lane c, and the other iterations of the chunk do nothing. The lanes
+        meet at a spin barrier (``_barrier``) after every phase, about 0.35 us on this VM's two cores, where a
+        parallel loop of the parallel stepper costs a thread-pool hand-off of 3-80 us. Needs ``lanes`` pool
+        threads that run at the same time: a CPU only, and no more lanes than the runtime's threads (the
+        engine checks both; a barrier that waits too long aborts the launch instead of hanging)."""
+        for i in range(LANE_CHUNK * lanes):
+            if i % LANE_CHUNK == 0:
+                lane = i // LANE_CHUNK
+                for k in range(n):
+                    if self.barrier[BAR_ABORT] == 0:
+                        self._advance((step0 + k + 1) * dt, dt, step0 + k + 1, lane, lanes, True)
 
     @ti.func
-    def _advance(self, t_new, dt, step):
-        self._drift(t_new, dt, step)
-        self._rebuild_lists()  # 3. neighbour lists when needed (trip counts are 0 otherwise)
-        self._forces(dt)
+    def _barrier(self, lanes):
+        """All ``lanes`` lanes of ``_step_lanes`` arrive before any leaves (sense by generation count).
+
+        Taichi's atomics are sequentially consistent, so the stores a lane made before the barrier are seen
+        by every lane after it. A lane that waits more than SPIN_LIMIT polls (the limit word, set by
+        Engine.load) sets the abort word: the launch
+        then ends early and the host raises, rather than spinning forever on a lane that never started."""
+        g = ti.atomic_add(self.barrier[BAR_GEN], 0)
+        if ti.atomic_add(self.barrier[BAR_COUNT], 1) == lanes - 1:
+            ti.atomic_sub(self.barrier[BAR_COUNT], lanes)
+            ti.atomic_add(self.barrier[BAR_GEN], 1)
+        else:
+            spins = 0
+            while ti.atomic_add(self.barrier[BAR_GEN], 0) == g and ti.atomic_add(self.barrier[BAR_ABORT], 0) == 0:
+                spins += 1
+                if spins > self.barrier[BAR_LIMIT]:
+                    ti.atomic_max(self.barrier[BAR_ABORT], 1)
 
     @ti.func
-    def _drift(self, t_new, dt, step):
+    def _sync(self, lanes, sync: ti.template()):
+        if ti.static(sync):
+            self._barrier(lanes)
+
+    @ti.func
+    def _advance(self, t_new, dt, step, lane, lanes, sync: ti.template()):
+        self._drift(t_new, dt, step, lane, lanes, sync)
+        if self.rebuild[None]:  # 3. neighbour lists when needed (every lane reads the flag after the drift)
+            self._rebuild_lists(lane, lanes, sync)
+        self._forces(dt, lane, lanes, sync)
+        self._sync(lanes, sync)  # the next drift changes `alive`, which this step's load chunks read
+
+    @ti.func
+    def _drift(self, t_new, dt, step, lane, lanes, sync: ti.template()):
         # 0. travel of moving walls since the last rebuild, and the pebble displacement that forces one
-        self.travel[None] += self.travel_rate[None] * dt
-        limit = ti.min(0.5 * self.skin[None], self.skin[None] - self.travel[None])
+        #    (every lane computes the same limit; lane 0 stores the travel once all lanes have read it)
+        travel = self.travel[None] + self.travel_rate[None] * dt
+        limit = ti.min(0.5 * self.skin[None], self.skin[None] - travel)
         if limit <= 0.0:
             self.rebuild[None] = 1
         limit2 = ti.max(limit, 0.0) ** 2
         # 1. body poses at the new time
-        self._pose_bodies(t_new)
-        # 2. first half kick and drift, pebble poses; leaving the domain removes, crossing the release line
-        #    records; a pebble beyond the skin limit requests a rebuild (every writer stores the same 1)
-        for i in range(self.n_particles[None]):
-            if self.alive[i]:
-                self.v[i] += 0.5 * dt * self.force[i] * self.inv_mass[i]
-                self.w[i] += 0.5 * dt * self.torque[i] * self.inv_inertia[i]
-                y_old = self.x[i][1]
-                self.x[i] += dt * self.v[i]
-                self.theta[i] += dt * self.w[i]
-                # predicted full-step velocities for the velocity-dependent forces (keeps damping 2nd order)
-                self.vp[i] = self.v[i] + 0.5 * dt * self.force[i] * self.inv_mass[i]
-                self.wp[i] = self.w[i] + 0.5 * dt * self.torque[i] * self.inv_inertia[i]
-                p = self.x[i]
-                rl = self.release[None]
-                # a seed is released once, at its first downward crossing (one bouncing on the line is
-                # not a second seed)
-                if self.has_release[None] and self.released[i] == 0 and y_old > rl[0] >= p[1] \
-                        and rl[1] <= p[0] <= rl[2]:
-                    self.released[i] = 1
-                    e = ti.atomic_add(self.n_events[None], 1)
-                    if e < self.ev_step.shape[0]:
-                        self.ev_step[e] = step
-                        self.ev_id[e] = i
-                        self.ev_pos[e] = p
-                        self.ev_vel[e] = self.v[i]
-                dom = self.domain[None]
-                if not (dom[0] <= p[0] <= dom[2] and dom[1] <= p[1] <= dom[3]):
-                    self.alive[i] = 0
-                    ti.atomic_add(self.removed[None], 1)
-                c, s = 1.0, 0.0
-                q0 = self.first_pebble[i]
-                if self.n_pebble[i] > 1 or self.offset[q0][0] != 0.0 or self.offset[q0][1] != 0.0:
-                    c, s = ti.cos(self.theta[i]), ti.sin(self.theta[i])  # a clump (a disk needs no pose)
-                for q in range(q0, q0 + self.n_pebble[i]):
-                    arm = laws.rotate(self.offset[q], c, s)
-                    self.ppos[q] = p + arm
-                    self.pvel[q] = self.vp[i] + laws.cross_w(self.wp[i], arm)
-                    if (self.ppos[q] - self.pbuild[q]).norm_sqr() > limit2:
-                        self.rebuild[None] = 1
+        if lane == 0:
+            self._pose_bodies(t_new)
+        # 2. first half kick and drift, pebble poses
+        lo, hi = _span(self.n_particles[None], lane, lanes)
+        for i in range(lo, hi):
+            self._drift_particle(i, dt, step, limit2)
+        self._sync(lanes, sync)
+        if lane == 0:
+            self.travel[None] = travel
 
     @ti.func
-    def _forces(self, dt):
+    def _drift_particle(self, i, dt, step, limit2):
+        """Kick-drift of particle i and its pebble poses; leaving the domain removes it, crossing the release
+        line records it; a pebble beyond the skin limit requests a rebuild (every writer stores the same 1)."""
+        if self.alive[i]:
+            # plain loads and stores, never `field[i] += ...`: that is an atomic add, which Taichi turns back
+            # into a plain one only in a serial loop or when i is the parallel loop's own index, so in
+            # the lanes stepper it cost a compare-and-swap loop per component (drift 7x slower, measured)
+            f = self.force[i]
+            tq = self.torque[i]
+            inv_m = self.inv_mass[i]
+            inv_i = self.inv_inertia[i]
+            v = self.v[i] + 0.5 * dt * f * inv_m
+            w = self.w[i] + 0.5 * dt * tq * inv_i
+            x_old = self.x[i]
+            y_old = x_old[1]
+            p = x_old + dt * v
+            self.v[i] = v
+            self.w[i] = w
+            self.x[i] = p
+            theta = self.theta[i] + dt * w
+            self.theta[i] = theta
+            # predicted full-step velocities for the velocity-dependent forces (keeps damping 2nd order)
+            vp = v + 0.5 * dt * f * inv_m
+            wp = w + 0.5 * dt * tq * inv_i
+            self.vp[i] = vp
+            self.wp[i] = wp
+            rl = self.release[None]
+            # a seed is released once, at its first downward crossing (one bouncing on the line is
+            # not a second seed)
+            if self.has_release[None] and self.released[i] == 0 and y_old > rl[0] >= p[1] \
+                    and rl[1] <= p[0] <= rl[2]:
+                self.released[i] = 1
+                e = ti.atomic_add(self.n_events[None], 1)
+                if e < self.ev_step.shape[0]:
+                    self.ev_step[e] = step
+                    self.ev_id[e] = i
+                    self.ev_pos[e] = p
+                    self.ev_vel[e] = v
+            dom = self.domain[None]
+            if not (dom[0] <= p[0] <= dom[2] and dom[1] <= p[1] <= dom[3]):
+                self.alive[i] = 0
+                ti.atomic_add(self.removed[None], 1)
+            c, s = 1.0, 0.0
+            q0 = self.first_pebble[i]
+            if self.n_pebble[i] > 1 or self.offset[q0][0] != 0.0 or self.offset[q0][1] != 0.0:
+                c, s = ti.cos(theta), ti.sin(theta)  # a clump (a disk needs no pose)
+            for q in range(q0, q0 + self.n_pebble[i]):
+                arm = laws.rotate(self.offset[q], c, s)
+                pq = p + arm
+                self.ppos[q] = pq
+                self.pvel[q] = vp + laws.cross_w(wp, arm)
+                if (pq - self.pbuild[q]).norm_sqr() > limit2:
+                    self.rebuild[None] = 1
+
+    @ti.func
+    def _forces(self, dt, lane, lanes, sync: ti.template()):
         # 4. each owned pair contact once, then per particle: gather contacts, walls, second half kick
-        self._pair_contacts(dt)
-        for i in range(self.n_particles[None]):
-            if self.alive[i]:
-                f = self.mass[i] * self.gravity[None]
-                tq = 0.0
-                peak = 0.0
-                energy = 0.0
-                for q in range(self.first_pebble[i], self.first_pebble[i] + self.n_pebble[i]):
-                    pf, pt, pmax, pe = self._pebble_load(q, i, dt)
-                    f += pf
-                    tq += pt
-                    peak = ti.max(peak, pmax)
-                    energy = ti.max(energy, pe)
-                self.force[i] = f
-                self.torque[i] = tq
-                self.peak_force[i] = ti.max(self.peak_force[i], peak)
-                self.peak_energy[i] = ti.max(self.peak_energy[i], energy)
-                self.v[i] += 0.5 * dt * f * self.inv_mass[i]
-                self.w[i] += 0.5 * dt * tq * self.inv_inertia[i]
+        lo, hi = _span(self.n_pebbles[None], lane, lanes)
+        for a in range(lo, hi):
+            self._pair_contact(a, dt)
+        self._sync(lanes, sync)
+        lo_i, hi_i = _span(self.n_particles[None], lane, lanes)
+        for i in range(lo_i, hi_i):
+            self._gather_particle(i, dt)
+        self._sync(lanes, sync)
         # 5. body loads and wear, reduced per fixed chunk of pebbles in index order
-        self._accumulate_loads(dt)
+        lo_c, hi_c = _span(self.n_chunks[None], lane, lanes)
+        for c in range(lo_c, hi_c):
+            self._load_chunk(c, dt)
 
     @ti.func
-    def _rebuild_lists(self):
-        rb = self.rebuild[None]
-        for c in range(self.n_cells[None] * rb):
+    def _gather_particle(self, i, dt):
+        if self.alive[i]:
+            f = self.mass[i] * self.gravity[None]
+            tq = 0.0
+            peak = 0.0
+            energy = 0.0
+            for q in range(self.first_pebble[i], self.first_pebble[i] + self.n_pebble[i]):
+                pf, pt, pmax, pe = self._pebble_load(q, i, dt)
+                f += pf
+                tq += pt
+                peak = ti.max(peak, pmax)
+                energy = ti.max(energy, pe)
+            self.force[i] = f
+            self.torque[i] = tq
+            self.peak_force[i] = ti.max(self.peak_force[i], peak)
+            self.peak_energy[i] = ti.max(self.peak_energy[i], energy)
+            self.v[i] = self.v[i] + 0.5 * dt * f * self.inv_mass[i]  # (no `+=`: see _drift_particle)
+            self.w[i] = self.w[i] + 0.5 * dt * tq * self.inv_inertia[i]
+
+    @ti.func
+    def _rebuild_lists(self, lane, lanes, sync: ti.template()):
+        lo_c, hi_c = _span(self.n_cells[None], lane, lanes)
+        for c in range(lo_c, hi_c):
             self.cell_count[c] = 0
             self.cell_fill[c] = 0
-        for q in range(self.n_pebbles[None] * rb):
+        self._sync(lanes, sync)
+        lo, hi = _span(self.n_pebbles[None], lane, lanes)
+        for q in range(lo, hi):
             self.cell_of[q] = -1
             if self.alive[self.owner[q]]:
                 cell = self._cell_index(self.ppos[q])
                 self.cell_of[q] = cell
                 ti.atomic_add(self.cell_count[cell], 1)
+        self._sync(lanes, sync)
         # exclusive prefix sum of the cell counts in blocks: block totals in parallel, a short serial scan
         # over the blocks, then each block's starts in parallel (integer sums: any order gives the same)
         nb = (self.n_cells[None] + SCAN_BLOCK - 1) // SCAN_BLOCK
-        for blk in range(nb * rb):
+        lo_b, hi_b = _span(nb, lane, lanes)
+        for blk in range(lo_b, hi_b):
             total = 0
             for c in range(blk * SCAN_BLOCK, ti.min((blk + 1) * SCAN_BLOCK, self.n_cells[None])):
                 total += self.cell_count[c]
             self.block_sum[blk] = total
-        ti.loop_config(serialize=True)
-        for blk in range(nb * rb):
-            if blk > 0:
-                self.block_start[blk] = self.block_start[blk - 1] + self.block_sum[blk - 1]
-            else:
-                self.block_start[blk] = 0
-        for blk in range(nb * rb):
+        self._sync(lanes, sync)
+        if lane == 0:
+            ti.loop_config(serialize=True)
+            for blk in range(nb):
+                if blk > 0:
+                    self.block_start[blk] = self.block_start[blk - 1] + self.block_sum[blk - 1]
+                else:
+                    self.block_start[blk] = 0
+        self._sync(lanes, sync)
+        for blk in range(lo_b, hi_b):
             start = self.block_start[blk]
             for c in range(blk * SCAN_BLOCK, ti.min((blk + 1) * SCAN_BLOCK, self.n_cells[None])):
                 self.cell_start[c] = start
                 start += self.cell_count[c]
-        for q in range(self.n_pebbles[None] * rb):
+        self._sync(lanes, sync)
+        for q in range(lo, hi):
             cell = self.cell_of[q]
             if cell >= 0:
                 slot = ti.atomic_add(self.cell_fill[cell], 1)
                 self.sorted_ids[self.cell_start[cell] + slot] = q
-        for q in range(self.n_pebbles[None] * rb):
+        self._sync(lanes, sync)
+        for q in range(lo, hi):
             if self.cell_of[q] >= 0:
                 self._build_particle_list(q)
                 self._build_wall_list(q)
@@ -249,15 +354,18 @@ class StepperMixin:
             else:
                 self.ncount[1 - self.current[None], q] = 0
                 self.wcount[1 - self.current[None], q] = 0
-        for q in range(self.n_pebbles[None] * rb):
+        self._sync(lanes, sync)
+        for q in range(lo, hi):
             self.rcount[q] = 0
             if self.cell_of[q] >= 0:
                 self._build_reverse_list(q)
-        if rb:
+        self._sync(lanes, sync)
+        if lane == 0:
             self.current[None] = 1 - self.current[None]
             self.travel[None] = 0.0
-            self.n_rebuilds[None] += 1
+            self.n_rebuilds[None] = self.n_rebuilds[None] + 1
             self.rebuild[None] = 0
+        self._sync(lanes, sync)  # every lane sees the new `current` before it uses the lists
 
     @ti.func
     def _cell_index(self, p):

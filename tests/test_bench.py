@@ -118,27 +118,35 @@ def test_markdown_table_has_ratios():
 def test_auto_stepper_is_the_one_workbench_run_picks():
     import argparse
 
-    from workbench.scene import SERIAL_MAX_PARTICLES
+    from workbench.scene import LANES_MIN_PARTICLES, choose_stepper
 
     ap = argparse.ArgumentParser()
     timing.engine_arguments(ap, "x")
     auto = ap.parse_args([])
-    assert auto.stepper == "auto"
-    assert timing.use_serial(auto, SERIAL_MAX_PARTICLES) and not timing.use_serial(auto, SERIAL_MAX_PARTICLES + 1)
-    assert not timing.use_serial(ap.parse_args(["--arch", "cuda"]), 100)
-    assert timing.use_serial(ap.parse_args(["--serial"]), 10**6)
-    assert not timing.use_serial(ap.parse_args(["--stepper", "parallel"]), 100)
-    assert timing.stepper_name(False, auto) == "parallel, 2 threads"
+    assert auto.stepper == "auto" and auto.threads == 2
+    assert timing.stepper_for(auto, LANES_MIN_PARTICLES - 1) == (True, 1)  # serial below the lanes size
+    assert timing.stepper_for(auto, LANES_MIN_PARTICLES) == (True, 2) == timing.stepper_for(auto, 10**6)
+    assert timing.stepper_for(ap.parse_args(["--arch", "cuda"]), 100) == (False, 1)
+    assert timing.stepper_for(ap.parse_args(["--serial"]), 10**6) == (True, 1)
+    assert timing.stepper_for(ap.parse_args(["--stepper", "parallel"]), 100) == (False, 1)
+    assert timing.stepper_for(ap.parse_args(["--stepper", "lanes", "--threads", "3"]), 100) == (True, 3)
+    assert timing.stepper_name(False, 1, auto) == "parallel, 2 threads"
+    assert timing.stepper_name(True, 2, auto) == "lanes, 2 threads"
+    assert choose_stepper("cpu", 10**6, threads=1) == (True, 1)  # one thread: no lanes to share
+    with pytest.raises(ValueError, match="CPU stepper"):
+        choose_stepper("cuda", 100, stepper="lanes")
 
 
 def test_meter_bench_times_both_steppers_of_the_default_design():
     from bench import bench_meter
+    from workbench.scene import available_threads
 
     small = ["granular.count=30", "granular.inlet=null", "part.parameters.hopper_height=60mm"]
     frame = 1 / 30  # the design's output fps: the bench advances frame by frame, as `workbench run` does
     rows = [bench_meter.time_meter(bench_meter.DEFAULT_DESIGN, small, s, warmup=frame, duration=2 * frame)
-            for s in ("serial", "parallel")]
-    assert [r["stepper"] for r in rows] == ["serial", "parallel, 2 threads"]
+            for s in ("serial", "lanes", "parallel")]
+    assert rows[0]["stepper"] == "serial" and rows[2]["stepper"].startswith("parallel, ")
+    assert rows[1]["stepper"] == f"lanes, {available_threads()} threads" or available_threads() == 1
     for r in rows:
         assert r["seeds_alive_max"] == 30 and r["steps"] == pytest.approx(2 * frame / r["dt"], abs=2)
         assert r["particle_steps_per_s"] == pytest.approx(r["steps_per_s"] * r["seeds_alive_mean"], rel=1e-6)

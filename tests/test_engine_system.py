@@ -9,9 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from engine_helpers import engine, hex_gas, material, wall, world
-from kernels import CapacityError, disk_scene
+from engine_helpers import SMALL, engine, hex_gas, material, wall, world
+from kernels import CapacityError, EngineConfig, disk_scene
 from kernels.engine import StepOptions, compiled_kernel_count
+from kernels.runtime import thread_count
 
 
 def _energy(eng, k_pp, k_wall, box):
@@ -237,7 +238,8 @@ kw = dict(friction=0.5, restitution=0.5, rolling_friction=0.05)
 scene = disk_scene(pos, rad, material(**kw), arcs=[(0.0, -0.08, 0.11, math.pi, math.pi)],
                    segments=[(-0.11, -0.08, -0.11, 0.3), (0.11, -0.08, 0.11, 0.3)], wall_material=wall(**kw),
                    motion=motion, **world(gravity=(0.0, -9.81), domain=(-0.3, -0.3, 0.3, 0.4)))
-eng = engine("linear", "spring", serial=sys.argv[3] == "serial")
+mode = sys.argv[3]
+eng = engine("linear", "spring", serial=mode != "parallel", lanes=int(sys.argv[1]) if mode == "lanes" else 1)
 eng.load(scene)
 eng.step(1000)
 st = eng.save_state()
@@ -250,12 +252,12 @@ def test_bit_identical_on_one_and_two_threads_and_serial(tmp_path):
     script = tmp_path / "det.py"
     script.write_text(DETERMINISM_SCRIPT.format(tests=str(Path(__file__).parent)))
     outs = []
-    for threads, mode in ((1, "parallel"), (2, "parallel"), (2, "serial")):
+    for threads, mode in ((1, "parallel"), (2, "parallel"), (2, "serial"), (2, "lanes")):
         out = tmp_path / f"state{threads}{mode}.npz"
         subprocess.run([sys.executable, str(script), str(threads), str(out), mode], check=True,
                        cwd=Path(__file__).parent.parent)
         outs.append(np.load(out))
-    for other in outs[1:]:  # 1 thread, 2 threads, and the single-launch serial stepper agree bit for bit
+    for other in outs[1:]:  # 1 thread, 2 threads, the single-launch stepper on 1 and on 2 lanes: bit for bit
         for name in outs[0].files:
             assert np.array_equal(outs[0][name], other[name]), name
     assert json.dumps(int(outs[0]["n_rebuilds"])) != "0"
@@ -279,3 +281,32 @@ def test_single_precision_runs_the_same_physics(tmp_path):
                          cwd=Path(__file__).parent.parent).stdout.split()
     assert out[-2] == "float32"
     assert float(out[-1]) == pytest.approx(0.5, rel=0.01)
+
+
+def test_lanes_are_checked_before_a_launch_could_hang():
+    from kernels.engine import Engine
+    from kernels.runtime import thread_count
+
+    with pytest.raises(ValueError, match="serial=True"):
+        EngineConfig(lanes=2)  # lanes share the single launch: the parallel stepper has none
+    with pytest.raises(ValueError, match="exceeds the runtime"):
+        Engine(EngineConfig(serial=True, lanes=thread_count() + 1, **SMALL))
+
+
+@pytest.mark.skipif(thread_count() < 2, reason="needs two CPU threads")
+def test_a_lane_that_never_runs_aborts_the_launch_instead_of_hanging():
+    """More lanes than pool threads: the lanes that run wait at the first barrier for one that cannot start;
+    past the spin limit they give up, the launch ends and the host raises (the engine stays usable)."""
+    from kernels.fields import BAR_LIMIT
+
+    eng = engine(lanes=2)
+    scene = disk_scene(np.array([[0.0, 0.01]]), np.array([0.005]), material(), segments=[(-0.1, 0.0, 0.1, 0.0)],
+                       wall_material=wall(), **world(gravity=(0.0, -9.81)))
+    eng.load(scene)
+    eng.barrier[BAR_LIMIT] = 20000
+    eng._step_lanes(0, eng.dt, 10, thread_count() + 1)
+    with pytest.raises(RuntimeError, match="did not all run at once"):
+        eng._check_lanes()
+    eng.load(scene)  # a fresh load clears the barrier: the two lanes step again
+    eng.step(2000)  # 29 ms: the disk falls 4 mm
+    assert eng.counters()["alive"] == 1 and eng.state()["position"][0, 1] < 0.007

@@ -6,6 +6,7 @@ about it (``SceneInfo``). Same design + same random seed -> the same scene, bit 
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -241,13 +242,39 @@ def build_scene(design: Design) -> tuple[Scene, SceneInfo]:
     return scene, info
 
 
-SERIAL_MAX_PARTICLES = 16384
+LANES_MIN_PARTICLES = 2048  # below this one lane beats several: see docs/performance.md
 
 
-def serial_stepper(arch: str, particles: int) -> bool:
-    """Whether the serial single-launch stepper beats the parallel one for this many particles (CPU only):
-    one single-threaded launch per interval beats per-loop thread hand-offs up to SERIAL_MAX_PARTICLES."""
-    return arch == "cpu" and particles <= SERIAL_MAX_PARTICLES
+def available_threads(threads: int | None = None) -> int:
+    """CPU threads a run may use: ``threads`` if given, else the cores this process may run on."""
+    if threads:
+        return max(1, int(threads))
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def choose_stepper(arch: str, particles: int, threads: int | None = None, stepper: str = "auto") -> tuple[bool, int]:
+    """(serial, lanes) of the EngineConfig for a run: how its steps are launched.
+
+    On a CPU every step runs in one launch per frame interval: on one thread (serial) below
+    LANES_MIN_PARTICLES, where the barriers between phases would cost more than half the work saves, and on
+    all ``threads`` (lanes) from there. The parallel stepper (a thread-pool hand-off per loop, 10 a step) is
+    for GPUs; on a CPU it is slower at every size measured (docs/performance.md). ``stepper`` forces one."""
+    lanes = available_threads(threads)
+    if stepper == "auto":
+        if arch != "cpu":
+            stepper = "parallel"
+        else:
+            stepper = "lanes" if particles >= LANES_MIN_PARTICLES and lanes > 1 else "serial"
+    if stepper == "parallel":
+        return False, 1
+    if stepper == "lanes":
+        if arch != "cpu":
+            raise ValueError(f"run.stepper: lanes is a CPU stepper; arch {arch!r} runs auto or parallel")
+        return True, lanes
+    return True, 1
 
 
 def _pow2(n: int, floor: int) -> int:
@@ -264,5 +291,5 @@ def engine_config(design: Design, scene: Scene) -> EngineConfig:
         primitives=_pow2(scene.n_primitives, 256), bodies=16, materials=8,
         neighbors=int(cap.contacts_per_particle), wall_neighbors=int(cap.wall_contacts_per_particle),
         normal=design.run.contact.normal, rolling=design.run.contact.rolling,
-        serial=serial_stepper(design.run.arch, n),
+        **dict(zip(("serial", "lanes"), choose_stepper(design.run.arch, n, design.run.threads, design.run.stepper))),
     )

@@ -209,6 +209,7 @@ class RunSection(Section):
     arch: choice("cpu", "cuda", "gpu") = "cpu"
     precision: choice("f64", "f32") = "f64"
     threads: Optional[quantity("count")] = None  # None: all cores
+    stepper: choice("auto", "serial", "lanes", "parallel") = "auto"  # auto: workbench.scene.choose_stepper
     capacity: CapacitySpec = Field(default_factory=CapacitySpec)
     checkpoint_interval: Optional[PositiveTime] = 0.5
 
