@@ -242,7 +242,7 @@ def build_scene(design: Design) -> tuple[Scene, SceneInfo]:
     return scene, info
 
 
-LANES_MIN_PARTICLES = 2048  # below this one lane beats several: see docs/performance.md
+LANES_MIN_PARTICLES = 512  # below this one lane beats several (equal at ~300 disks): docs/performance.md
 
 
 def available_threads(threads: int | None = None) -> int:
