@@ -15,6 +15,9 @@ from kernels.materials import PAIR_COLUMNS
 BAR_LIMIT, BAR_GEN, BAR_ABORT, BAR_COUNT, BARRIER_WORDS = 1, 16, 17, 32, 48
 
 
+C_FX, C_FY, C_TA, C_TB, C_FN, C_EN, C_OUT = 0, 1, 2, 3, 4, 5, 6  # components of c_out (see allocate)
+
+
 def slot_field(dtype, pebbles: int, slots: int, buffers: int = 0, vector: int = 0):
     """A per-(pebble, slot) field, indexed [q, s] (or [buffer, q, s]) but stored slot-major: the pebble index
     runs fastest in memory, so a pass over the pebbles reads slot s of neighbouring pebbles from one cache
@@ -76,11 +79,10 @@ def allocate(cfg: EngineConfig) -> dict[str, object]:
     f["rlist"] = slot_field(ti.i32, p, nl)
     f["rcount"] = ti.field(ti.i32, shape=p)
     # this step's result of each owned pair contact, gathered by both pebbles in a fixed order
-    f["c_force"] = slot_field(float, p, nl, vector=2)  # on the owner a (b gets the opposite)
-    f["c_torque_a"] = slot_field(float, p, nl)
-    f["c_torque_b"] = slot_field(float, p, nl)
-    f["c_fn"] = slot_field(float, p, nl)  # |F_n|, for the peak contact force
-    f["c_energy"] = slot_field(float, p, nl)  # impact energy of a contact that began this step
+    # (F_x, F_y on the owner a (b gets the opposite), torque on a, torque on b, |F_n| for the peak contact
+    # force, impact energy of a contact that began this step): one slot's six values in one cache line, so
+    # the gather reads one line per contact where five fields made it read five
+    f["c_out"] = slot_field(float, p, nl, vector=C_OUT)
     f["wlist"] = slot_field(ti.i32, p, wl, buffers=2)
     f["wcount"] = ti.field(ti.i32, shape=(2, p))
     for prefix, slots in (("h", nl), ("hw", wl)):  # particle-contact and wall-contact history

@@ -4,6 +4,7 @@ from __future__ import annotations
 import taichi as ti
 
 from kernels import laws
+from kernels.fields import C_EN, C_FN, C_FX, C_FY, C_TA, C_TB
 
 
 @ti.data_oriented
@@ -75,11 +76,7 @@ class ForcesMixin:
                     fn_abs = ti.abs(f_n)
                     torque_a = laws.cross2(arm_a + ra, f_ab) + m_roll
                     torque_b = laws.cross2(pb - self.x[ob] + rb, -f_ab) - m_roll
-            self.c_force[a, s] = f_ab
-            self.c_torque_a[a, s] = torque_a
-            self.c_torque_b[a, s] = torque_b
-            self.c_fn[a, s] = fn_abs
-            self.c_energy[a, s] = energy
+            self.c_out[a, s] = ti.Vector([f_ab[0], f_ab[1], torque_a, torque_b, fn_abs, energy])
 
     @ti.func
     def _pebble_load(self, q, o, dt):
@@ -95,15 +92,17 @@ class ForcesMixin:
             code = self.rlist[q, r]
             a = code // cap
             s = code - a * cap
-            force -= self.c_force[a, s]
-            torque += self.c_torque_b[a, s]
-            fmax = ti.max(fmax, self.c_fn[a, s])
-            emax = ti.max(emax, self.c_energy[a, s])
+            out = self.c_out[a, s]
+            force -= ti.Vector([out[C_FX], out[C_FY]])
+            torque += out[C_TB]
+            fmax = ti.max(fmax, out[C_FN])
+            emax = ti.max(emax, out[C_EN])
         for s in range(self.ncount[cur, q]):
-            force += self.c_force[q, s]
-            torque += self.c_torque_a[q, s]
-            fmax = ti.max(fmax, self.c_fn[q, s])
-            emax = ti.max(emax, self.c_energy[q, s])
+            out = self.c_out[q, s]
+            force += ti.Vector([out[C_FX], out[C_FY]])
+            torque += out[C_TA]
+            fmax = ti.max(fmax, out[C_FN])
+            emax = ti.max(emax, out[C_EN])
         wf, wt, wmax, wemax = self._wall_forces(q, o, self.ppos[q] - self.x[o], dt)
         return force + wf, torque + wt, ti.max(fmax, wmax), ti.max(emax, wemax)
 
