@@ -115,3 +115,22 @@ def test_inlet_into_a_full_region_waits_for_room(tmp_path):
     x, r = state["position"][alive], state["radius"][alive]
     d = np.linalg.norm(x[:, None] - x[None], axis=2) + np.eye(len(x))
     assert np.min(d / (r[:, None] + r[None])) > 0.5  # no deep overlaps anywhere
+
+
+def test_lanes_follow_the_runtime_threads_and_agree_with_one_thread():
+    """run.stepper=lanes asks for run.threads lanes; a runtime started with fewer threads caps them (more lanes
+    than pool threads would wait for lanes that never run). The lanes run agrees with the serial one bit for
+    bit on the default meter's first 0.1 s (wheel turning, inlet feeding, release line)."""
+    from kernels.runtime import thread_count
+    from workbench.simulation import Simulation
+
+    short = ["run.duration=0.1", "analysis.transient=0.05", "granular.count=40", "part.parameters.hopper_height=60mm"]
+    states = {}
+    for stepper in ("serial", "lanes"):
+        design = load_design(ROOT / "designs" / "cell_wheel_meter.yaml", [*short, f"run.stepper={stepper}", f"run.threads={thread_count() + 2}"])
+        sim = Simulation(design)
+        assert sim.engine.config.lanes == (thread_count() if stepper == "lanes" else 1)
+        sim.advance(0.1)
+        states[stepper] = sim.engine.state()
+    for key, value in states["serial"].items():
+        assert np.array_equal(value, states["lanes"][key]), key

@@ -5,6 +5,7 @@ release events into time series, checks the run's health, and makes snapshots fo
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -12,6 +13,7 @@ import numpy as np
 
 from kernels.config import CapacityError
 from kernels.engine import Engine, StepOptions, shared_engine
+from kernels.runtime import ensure_init, thread_count
 from workbench.config import Design
 from workbench.errors import SimulationError
 from workbench.scene import SceneInfo, build_scene, engine_config
@@ -35,8 +37,11 @@ class Simulation:
         self.design = design
         self.scene, self.info = build_scene(design)
         run = design.run
-        self.engine: Engine = shared_engine(engine_config(design, self.scene), arch=run.arch,
-                                            precision=run.precision, threads=run.threads)
+        ensure_init(arch=run.arch, precision=run.precision, threads=run.threads)
+        config = engine_config(design, self.scene)
+        if config.lanes > thread_count():  # a runtime started earlier in this process with fewer threads
+            config = dataclasses.replace(config, lanes=thread_count())
+        self.engine: Engine = shared_engine(config, arch=run.arch, precision=run.precision, threads=run.threads)
         ratio = run.contact.tangential_ratio
         opts = StepOptions(dt_fraction=run.dt_fraction, tangential_ratio=None if ratio == "poisson" else float(ratio))
         self.notes = self.engine.load(self.scene, opts)
