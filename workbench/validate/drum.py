@@ -29,6 +29,12 @@ wander by half a diameter it stays within 0.029 R in 95 % of draws (0.037 R at w
 windows of the fill-1 runs it read -0.028 to +0.022 R rolling and +0.049 to +0.077 R cascading. The threshold of
 0.03 R (half a seed diameter) was fixed from those numbers; the report is judged on three fresh fills
 (``SEEDS`` 4-6) that no rule was looked at with.
+
+Open (third session): a change of round-off alone (LLVM fast-math off, and the step's code reshaped, results
+otherwise unchanged) gave the same fills other trajectories, and fill 6 at Fr = 0.08 read +0.029 R, just
+under the threshold (cascading fills +0.029 to +0.057 R, rolling -0.042 to +0.011 R). So the rule's margin is
+no wider than the spread of a single fill, and the case fails on that build; the rule is left as it was
+fixed rather than moved after seeing the failing fill.
 """
 from __future__ import annotations
 

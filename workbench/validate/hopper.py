@@ -19,24 +19,32 @@ SILO_WIDTH, SILO_HEIGHT = 0.2, 1.1
 HIGH, LOW = (0.30, 0.50), (0.50, 0.70)
 
 
-def hopper_design(orifice: float, count: int, duration: float) -> dict:
+# Fills (random seeds of the placement) per orifice, whose rates are averaged. One fill per orifice passed
+# (exponent 1.48) until a change of round-off alone (fast-math off) moved the rates by 4-6 % and the exponent
+# to 1.36: one fill is a sample, not a measurement. Three fills, fixed before any run with them; the fast
+# subset for CI keeps one.
+SEEDS = (1, 2, 3)
+
+
+def hopper_design(orifice: float, count: int, duration: float, seed: int = 1) -> dict:
     return {
         "name": "validate_hopper",
         "part": {"generator": "hopper", "parameters": {
             "width": SILO_WIDTH, "orifice_width": orifice, "wall_angle": "90 deg", "height": SILO_HEIGHT,
             "fill_height": SILO_HEIGHT - 0.02}},
         "granular": {"material": "maize", "size": {"diameter": SEED_DIAMETER, "std": 0.0004}, "count": count},
-        "run": {"duration": duration, "contact": {"normal": "linear", "rolling": "constant"}},
+        "run": {"duration": duration, "contact": {"normal": "linear", "rolling": "constant"}, "random_seed": seed},
         "output": {"video": False},
     }
 
 
-def discharge(orifice: float, count: int, duration: float, until: float = LOW[1] + 0.05) -> np.ndarray:
+def discharge(orifice: float, count: int, duration: float, until: float = LOW[1] + 0.05,
+              seed: int = 1) -> np.ndarray:
     """Sorted release-line crossing times of one discharge, stopped once ``until`` of the seeds are out."""
     from workbench.config import validate_design
     from workbench.simulation import Simulation
 
-    sim = Simulation(validate_design(hopper_design(orifice, count, duration)))
+    sim = Simulation(validate_design(hopper_design(orifice, count, duration, seed)))
     t = 0.0
     while t < duration - 1e-12 and len(sim.release_times()) < until * count:
         t = min(t + 0.25, duration)
@@ -72,14 +80,17 @@ def run(out: Path, fast: bool) -> CaseResult:
     ratios = np.array([6.0, 9.0, 12.0] if fast else [6.0, 7.5, 9.0, 10.5, 12.0])
     widths = ratios * SEED_DIAMETER
     count = 500 if fast else 1400
-    rates, high, low = [], [], []
+    seeds = SEEDS[:1] if fast else SEEDS
+    rates, high, low, spread = [], [], [], []
     for w in widths:
-        t = discharge(float(w), count, 8.0)
-        rates.append(steady_rate(t, HIGH[0], LOW[1], count))
-        high.append(steady_rate(t, *HIGH, count))
-        low.append(steady_rate(t, *LOW, count))
+        fills = [discharge(float(w), count, 8.0, seed=seed) for seed in seeds]
+        per_fill = [steady_rate(t, HIGH[0], LOW[1], count) for t in fills]
+        rates.append(float(np.mean(per_fill)))
+        spread.append((min(per_fill), max(per_fill)))
+        high.append(float(np.mean([steady_rate(t, *HIGH, count) for t in fills])))
+        low.append(float(np.mean([steady_rate(t, *LOW, count) for t in fills])))
     rates_a = np.array(rates)
-    ok_rates = bool(np.all(rates_a > 0))
+    ok_rates = bool(np.all(rates_a > 0)) and all(lo > 0 for lo, _ in spread)
     exponent, k, c = beverloo_fit(widths, rates_a, SEED_DIAMETER) if ok_rates else (float("nan"),) * 3
     change = max(abs(h - lo) / max(0.5 * (h + lo), 1e-9) for h, lo in zip(high, low))
     passed = ok_rates and abs(exponent - EXPONENT) <= EXPONENT_TOLERANCE and change <= HEIGHT_TOLERANCE
@@ -94,11 +105,14 @@ def run(out: Path, fast: bool) -> CaseResult:
     ax.legend()
     plot = save_figure(fig, out / "validation_hopper.png")
     bed = count * np.pi * (SEED_DIAMETER / 2) ** 2 / 0.82 / SILO_WIDTH
-    details = ["| D / d | rate (seeds/s) | rate, high fill | rate, low fill |", "|---|---|---|---|"]
-    details += [f"| {r:g} | {w:.1f} | {h:.1f} | {lo:.1f} |" for r, w, h, lo in zip(ratios, rates, high, low)]
+    details = ["| D / d | rate (seeds/s) | fills: lowest - highest | rate, high fill | rate, low fill |",
+               "|---|---|---|---|---|"]
+    details += [f"| {r:g} | {w:.1f} | {a:.1f} - {b:.1f} | {h:.1f} | {lo:.1f} |"
+                for r, w, (a, b), h, lo in zip(ratios, rates, spread, high, low)]
     details += ["", f"Flat-bottomed silo {SILO_WIDTH * 1e3:.0f} mm wide, {count} maize disks (d = 8 mm, sd 0.4 mm) "
-                f"settling to a bed about {bed * 1e3:.0f} mm ({bed / SILO_WIDTH:.1f} silo widths) deep. Rates are "
-                "fitted to the cumulative release count between 30 % and 70 % of the seeds (the first 30 % leave "
+                f"settling to a bed about {bed * 1e3:.0f} mm ({bed / SILO_WIDTH:.1f} silo widths) deep, "
+                f"{len(seeds)} random fill{'s' if len(seeds) > 1 else ''} (seeds {', '.join(map(str, seeds))}) "
+                "per orifice, their rates averaged. Rates are fitted to the cumulative release count between 30 % and 70 % of the seeds (the first 30 % leave "
                 "while the loosely placed bed compacts); 'high' fill is the 30-50 % window, 'low' fill 50-70 % "
                 f"(the bed is still about {(1 - LOW[1]) * bed * 1e3:.0f} mm deep at its end). "
                 "Fit: the exponent b and k of W = C (D - k d)^b together, scanning k and regressing "
