@@ -237,7 +237,8 @@ class Engine(StepperMixin, ForcesMixin):
             raise RuntimeError(
                 f"the {self.config.lanes} lanes of the single-launch stepper did not all run at once (a lane "
                 "waited at a barrier for tens of seconds), so this state is lost; the CPU thread pool has "
-                "fewer free threads than lanes. Load the scene again with EngineConfig.lanes=1 or fewer lanes")
+                "fewer free threads than lanes. Load the scene again with EngineConfig.lanes=1 or fewer lanes "
+                "(in a design: run.stepper: serial, or a smaller run.threads)")
 
     def activate(self, ids: np.ndarray, positions: np.ndarray, velocities: np.ndarray | None = None,
                  angles: np.ndarray | None = None) -> None:
