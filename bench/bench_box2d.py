@@ -62,7 +62,7 @@ def main(argv: list[str] | None = None) -> None:
         scene = cases.box_scene(state)
         serial, lanes = timing.stepper_for(args, scene.n_particles)
         result = timing.CaseResult(case=f"settled bed {n // 1000}k", particles=scene.n_particles,
-                                   steps=args.steps, stepper=timing.stepper_name(serial, lanes, args))
+                                   steps=args.steps, stepper=timing.stepper_name(serial, lanes, args.threads))
         engine = timing.bench_engine(scene.n_particles, args.arch, args.precision, args.threads, serial=serial,
                                    lanes=lanes)
         if args.synthetic:  # let the touching lattice sit down under gravity first

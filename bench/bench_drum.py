@@ -27,7 +27,7 @@ def main(argv: list[str] | None = None) -> None:
     scene = cases.drum_scene(state, RADIUS, OMEGA)
     serial, lanes = timing.stepper_for(args, scene.n_particles)
     result = timing.CaseResult(case="rotating drum 10k", particles=scene.n_particles, steps=args.steps,
-                               stepper=timing.stepper_name(serial, lanes, args))
+                               stepper=timing.stepper_name(serial, lanes, args.threads))
     engine = timing.bench_engine(scene.n_particles, args.arch, args.precision, args.threads, serial=serial,
                                    lanes=lanes)
     result.ours, result.rebuilds = timing.time_engine(engine, scene, args.steps, args.repeats)

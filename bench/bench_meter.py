@@ -28,8 +28,9 @@ DEFAULT_DESIGN = Path(__file__).resolve().parents[1] / "designs" / "cell_wheel_m
 
 def time_meter(path: Path, overrides: list[str], stepper: str, warmup: float, duration: float) -> dict:
     """One stepper on one design: the figures of the table (see the module docstring)."""
-    from workbench.config import load_design
+    from bench.timing import stepper_name
     from kernels.runtime import thread_count
+    from workbench.config import load_design
     from workbench.simulation import Simulation
 
     design = load_design(path, [*overrides, f"run.stepper={stepper}"])
@@ -65,8 +66,7 @@ def time_meter(path: Path, overrides: list[str], stepper: str, warmup: float, du
     engine.step = step
     steps = engine.step_count - s0
     return {
-        "stepper": (f"lanes, {engine.config.lanes} threads" if engine.config.lanes > 1 else
-                    "serial" if engine.config.serial else f"parallel, {thread_count()} threads"),
+        "stepper": stepper_name(engine.config.serial, engine.config.lanes, thread_count()),
         "seeds_alive_mean": float(sum(alive) / len(alive)), "seeds_alive_max": int(max(alive)),
         "dt": engine.dt, "steps": steps, "simulated_s": sim.time - t0, "wall_s": wall,
         "steps_per_s": steps / wall, "particle_steps_per_s": particle_steps / wall,

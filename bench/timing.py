@@ -25,7 +25,7 @@ class CaseResult:
     lammps_1: list[float] = field(default_factory=list)
     lammps_2: list[float] = field(default_factory=list)
     rebuilds: int = 0
-    stepper: str = ""  # "serial" or "parallel, N threads"
+    stepper: str = ""  # stepper_name(): "serial", "lanes, N threads" or "parallel, N threads"
 
     @staticmethod
     def _median(xs: list[float]) -> float | None:
@@ -114,10 +114,11 @@ def stepper_for(args, particles: int) -> tuple[bool, int]:
     return choose_stepper(args.arch, particles, args.threads, args.stepper)
 
 
-def stepper_name(serial: bool, lanes: int, args) -> str:
+def stepper_name(serial: bool, lanes: int, threads: int) -> str:
+    """How an engine steps, for the tables: serial, "lanes, N threads" or "parallel, N threads"."""
     if lanes > 1:
         return f"lanes, {lanes} threads"
-    return "serial" if serial else f"parallel, {args.threads} threads"
+    return "serial" if serial else f"parallel, {threads} threads"
 
 
 def engine_label(args) -> str:

@@ -130,8 +130,8 @@ def test_auto_stepper_is_the_one_workbench_run_picks():
     assert timing.stepper_for(ap.parse_args(["--serial"]), 10**6) == (True, 1)
     assert timing.stepper_for(ap.parse_args(["--stepper", "parallel"]), 100) == (False, 1)
     assert timing.stepper_for(ap.parse_args(["--stepper", "lanes", "--threads", "3"]), 100) == (True, 3)
-    assert timing.stepper_name(False, 1, auto) == "parallel, 2 threads"
-    assert timing.stepper_name(True, 2, auto) == "lanes, 2 threads"
+    assert timing.stepper_name(False, 1, auto.threads) == "parallel, 2 threads"
+    assert timing.stepper_name(True, 2, auto.threads) == "lanes, 2 threads"
     assert choose_stepper("cpu", 10**6, threads=1) == (True, 1)  # one thread: no lanes to share
     with pytest.raises(ValueError, match="CPU stepper"):
         choose_stepper("cuda", 100, stepper="lanes")

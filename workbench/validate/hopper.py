@@ -90,7 +90,7 @@ def run(out: Path, fast: bool) -> CaseResult:
         high.append(float(np.mean([steady_rate(t, *HIGH, count) for t in fills])))
         low.append(float(np.mean([steady_rate(t, *LOW, count) for t in fills])))
     rates_a = np.array(rates)
-    ok_rates = bool(np.all(rates_a > 0)) and all(lo > 0 for lo, _ in spread)
+    ok_rates = all(lo > 0 for lo, _ in spread)  # no fill of any orifice jammed (so every mean is > 0 too)
     exponent, k, c = beverloo_fit(widths, rates_a, SEED_DIAMETER) if ok_rates else (float("nan"),) * 3
     change = max(abs(h - lo) / max(0.5 * (h + lo), 1e-9) for h, lo in zip(high, low))
     passed = ok_rates and abs(exponent - EXPONENT) <= EXPONENT_TOLERANCE and change <= HEIGHT_TOLERANCE
