@@ -27,14 +27,18 @@ rolling surface is flat within 2-3 mm. The parabola's sagitta is a least-squares
 surface, so a few wandering end columns move it little: on flat synthetic beds whose three end columns
 wander by half a diameter it stays within 0.029 R in 95 % of draws (0.037 R at worst), and over 0.5 s
 windows of the fill-1 runs it read -0.028 to +0.022 R rolling and +0.049 to +0.077 R cascading. The threshold of
-0.03 R (half a seed diameter) was fixed from those numbers; the report is judged on three fresh fills
-(``SEEDS`` 4-6) that no rule was looked at with.
+0.03 R (half a seed diameter) was fixed from those numbers; the report was then judged on three fresh fills
+(4-6) that no rule was looked at with.
 
-Open (third session): a change of round-off alone (LLVM fast-math off, and the step's code reshaped, results
-otherwise unchanged) gave the same fills other trajectories, and fill 6 at Fr = 0.08 read +0.029 R, just
-under the threshold (cascading fills +0.029 to +0.057 R, rolling -0.042 to +0.011 R). So the rule's margin is
-no wider than the spread of a single fill, and the case fails on that build; the rule is left as it was
-fixed rather than moved after seeing the failing fill.
+Revised (fourth session), before any run of the revision: the steady runs are longer, and the fills fresh.
+On the third session's build, fill 6 at Fr = 0.08 read +0.029 R, just under the threshold (cascading fills
++0.029 to +0.057 R, rolling -0.042 to +0.011 R), after a change of round-off alone (LLVM fast-math off, the
+step's code reshaped) had given the same fills other trajectories. The sagitta is a time average, and its
+window was the noise: over 0.5 s windows of one fill it moved by +-0.015-0.025 R, so the 2 s window of a
+4 s run still carried about +-0.01 R, a third of the threshold. The rolling and cascading runs now last 10 s
+and are read over their last 5 s (100 snapshots, 2.5x as many; about +-0.006 R by the same estimate). The
+threshold and the rules are unchanged, and the report is judged on fills 7-9, since fills 4-6 have now been
+looked at.
 """
 from __future__ import annotations
 
@@ -54,12 +58,14 @@ LIFTERS, LIFTER_HEIGHT = 40, 0.5 * DIAMETER
 SIZE_STD = 0.1 * DIAMETER  # 10 % spread: equal disks in 2D freeze into a hexagonal crystal
 SAMPLE_EVERY = 0.05
 # Fr, expected regime, simulated seconds: at Fr = 1e-4 the drum turns 5.7 deg/s, so the settled (flat) bed
-# needs ~5 s to reach its angle of repose; the faster drums reach a steady flow within a second.
-CASES = [(1e-4, "slumping", 10.0), (3e-3, "rolling", 4.0), (8e-2, "cascading", 4.0), (0.6, "cataracting", 4.0)]
+# needs ~5 s to reach its angle of repose; the faster drums reach a steady flow within a second, and the
+# rolling and cascading runs last 10 s so that their mean surface averages 5 s of flow (see the docstring).
+CASES = [(1e-4, "slumping", 10.0), (3e-3, "rolling", 10.0), (8e-2, "cascading", 10.0), (0.6, "cataracting", 4.0)]
 AIRBORNE_MIN, QUIET_MIN, SAG_MIN = 0.03, 0.25, 0.03
 # Each Froude number runs from three random fills; a regime counts only if all three read right. Fills 1-3
-# were looked at while the cascading rule was designed (see above), so the report runs fresh ones.
-SEEDS = (4, 5, 6)
+# were looked at while the cascading rule was designed, and fills 4-6 when it failed on one (see above), so
+# the report runs fresh ones.
+SEEDS = (7, 8, 9)
 
 
 def omega_of(froude: float) -> float:
@@ -187,7 +193,7 @@ def run(out: Path, fast: bool) -> CaseResult:
                f"mean in > {100 * QUIET_MIN:.0f} % of snapshots slumping; surface sagging below its chord by > "
                f"{SAG_MIN:g} R (a fitted parabola) cascading; else rolling. A regime counts only when all "
                f"{len(SEEDS)} fills (random seeds {', '.join(map(str, SEEDS))}) are classified as expected: "
-               "fills 1-3 were used to design the cascading rule, so these are fresh ones."]
+               "fills 1-6 were looked at while the cascading rule was designed and revised, so these are fresh ones."]
     return CaseResult("drum", "Rotating drum: regime vs Froude number", f"{hits} of {len(CASES)} regimes",
                       f"{len(CASES)} of {len(CASES)}", hits == len(CASES), plot, details,
                       time.perf_counter() - started)
