@@ -137,15 +137,18 @@ def test_auto_stepper_is_the_one_workbench_run_picks():
         choose_stepper("cuda", 100, stepper="lanes")
 
 
-def test_meter_bench_times_both_steppers_of_the_default_design():
+def test_meter_bench_times_the_cpu_steppers_of_the_default_design():
     from bench import bench_meter
     from workbench.scene import available_threads
 
     small = ["granular.count=30", "granular.inlet=null", "part.parameters.hopper_height=60mm"]
     frame = 1 / 30  # the design's output fps: the bench advances frame by frame, as `workbench run` does
+    # the two CPU steppers `workbench run` picks; the parallel one goes through the same code with another
+    # run.stepper value (its label is checked above) and needs a compile of its own kernels in a
+    # cold CI cache, for a stepper that runs this design at a fiftieth of real time (bench/results/meter.md)
     rows = [bench_meter.time_meter(bench_meter.DEFAULT_DESIGN, small, s, warmup=frame, duration=2 * frame)
-            for s in ("serial", "lanes", "parallel")]
-    assert rows[0]["stepper"] == "serial" and rows[2]["stepper"].startswith("parallel, ")
+            for s in ("serial", "lanes")]
+    assert rows[0]["stepper"] == "serial"
     assert rows[1]["stepper"] == f"lanes, {available_threads()} threads" or available_threads() == 1
     for r in rows:
         assert r["seeds_alive_max"] == 30 and r["steps"] == pytest.approx(2 * frame / r["dt"], abs=2)
