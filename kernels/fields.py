@@ -83,6 +83,8 @@ def allocate(cfg: EngineConfig) -> dict[str, object]:
     # force, impact energy of a contact that began this step): one slot's six values in one cache line, so
     # the gather reads one line per contact where five fields made it read five
     f["c_out"] = slot_field(float, p, nl, vector=C_OUT)
+    # this step's sum of each pebble's wall contacts (F_x, F_y, torque, peak |F_n|, peak impact energy)
+    f["w_out"] = ti.Vector.field(5, float, shape=p)
     f["wlist"] = slot_field(ti.i32, p, wl, buffers=2)
     f["wcount"] = ti.field(ti.i32, shape=(2, p))
     for prefix, slots in (("h", nl), ("hw", wl)):  # particle-contact and wall-contact history

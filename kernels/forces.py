@@ -79,9 +79,25 @@ class ForcesMixin:
             self.c_out[a, s] = ti.Vector([f_ab[0], f_ab[1], torque_a, torque_b, fn_abs, energy])
 
     @ti.func
-    def _pebble_load(self, q, o, dt):
+    def _pebble_walls(self, q, dt):
+        """Pebble q's wall contacts, summed into its slot of ``w_out`` for the gather (a pebble without wall
+        candidates keeps a stale slot, which the gather does not read).
+
+        A loop of its own, run in the pair phase. Inlined into the gather, the wall code (closest points,
+        joint rule, the law, the per-slot stores) cost every pebble, walls or not: 92 of the gather's 298
+        instructions per particle-step on a bed where 2 % of the particles have wall candidates (callgrind).
+        Split out, a step runs 629 instead of 695 instructions per particle-step (see docs/performance.md)."""
+        cur = self.current[None]
+        if self.wcount[cur, q] > 0:
+            o = self.owner[q]
+            if self.alive[o]:
+                wf, wt, wmax, wemax = self._wall_forces(q, o, self.ppos[q] - self.x[o], dt)
+                self.w_out[q] = ti.Vector([wf[0], wf[1], wt, wmax, wemax])
+
+    @ti.func
+    def _pebble_load(self, q):
         """Force, torque, peak |F_n| and impact energy on pebble q: its pair contacts in increasing partner
-        id (lower ids from the reverse list, then its own half list), then its walls."""
+        id (lower ids from the reverse list, then its own half list), then its walls (``_pebble_walls``)."""
         cur = self.current[None]
         cap = self.nlist.shape[2]
         force = ti.Vector([0.0, 0.0])
@@ -90,7 +106,7 @@ class ForcesMixin:
         emax = 0.0
         for r in range(self.rcount[q]):
             code = self.rlist[q, r]
-            a = code // cap
+            a = ti.raw_div(code, cap)  # codes are >= 0: no floor correction (`//` is Python's floor division)
             s = code - a * cap
             out = self.c_out[a, s]
             force -= ti.Vector([out[C_FX], out[C_FY]])
@@ -103,7 +119,16 @@ class ForcesMixin:
             torque += out[C_TA]
             fmax = ti.max(fmax, out[C_FN])
             emax = ti.max(emax, out[C_EN])
-        wf, wt, wmax, wemax = self._wall_forces(q, o, self.ppos[q] - self.x[o], dt)
+        wf = ti.Vector([0.0, 0.0])
+        wt = 0.0
+        wmax = 0.0
+        wemax = 0.0
+        if self.wcount[cur, q] > 0:
+            out = self.w_out[q]
+            wf = ti.Vector([out[0], out[1]])
+            wt = out[2]
+            wmax = out[3]
+            wemax = out[4]
         return force + wf, torque + wt, ti.max(fmax, wmax), ti.max(emax, wemax)
 
     @ti.func

@@ -267,10 +267,13 @@ class StepperMixin:
 
     @ti.func
     def _forces(self, dt, lane, lanes, sync: ti.template()):
-        # 4. each owned pair contact once, then per particle: gather contacts, walls, second half kick
+        # 4. each owned pair contact once and each pebble's walls, then per particle: gather them, second
+        #    half kick
         lo, hi = _span(self.n_pebbles[None], lane, lanes)
         for a in range(lo, hi):
             self._pair_contact(a, dt)
+        for q in range(lo, hi):
+            self._pebble_walls(q, dt)
         self._sync(lanes, sync)
         lo_i, hi_i = _span(self.n_particles[None], lane, lanes)
         for i in range(lo_i, hi_i):
@@ -289,7 +292,7 @@ class StepperMixin:
             peak = 0.0
             energy = 0.0
             for q in range(self.first_pebble[i], self.first_pebble[i] + self.n_pebble[i]):
-                pf, pt, pmax, pe = self._pebble_load(q, i, dt)
+                pf, pt, pmax, pe = self._pebble_load(q)
                 f += pf
                 tq += pt
                 peak = ti.max(peak, pmax)
