@@ -154,3 +154,12 @@ def test_meter_bench_times_the_cpu_steppers_of_the_default_design():
         assert r["seeds_alive_max"] == 30 and r["steps"] == pytest.approx(2 * frame / r["dt"], abs=2)
         assert r["particle_steps_per_s"] == pytest.approx(r["steps_per_s"] * r["seeds_alive_mean"], rel=1e-6)
         assert r["simulated_s"] == pytest.approx(2 * frame, abs=r["dt"]) and 0.0 < r["engine_share"] <= 1.0
+
+
+def test_instruction_counts_are_read_from_valgrinds_report():
+    from bench.instructions import collected
+
+    report = "==9== Events    : Ir\n==9== Collected : 14283581\n==9==\n==9== I   refs:      14,283,581\n"
+    assert collected(report) == 14283581
+    with pytest.raises(RuntimeError, match="Collected"):
+        collected("valgrind: command not found\n")
