@@ -78,7 +78,7 @@ def count(case: str, size: int, steps: int) -> dict[str, float]:
                 ["valgrind", "--tool=callgrind", "--instr-atstart=no", f"--callgrind-out-file={tmp}/cg.out",
                  sys.executable, "-m", "bench.instructions", "--case", case, "--size", str(size),
                  "--inner", str(n)],
-                capture_output=True, text=True, cwd=Path(__file__).resolve().parent.parent)
+                capture_output=True, text=True, check=False, cwd=Path(__file__).resolve().parent.parent)
         if out.returncode != 0:
             raise RuntimeError(f"valgrind run failed ({out.returncode}):\n{out.stderr[-2000:]}")
         totals.append(collected(out.stderr))
