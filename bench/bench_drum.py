@@ -15,16 +15,20 @@ from bench import cases, peer_lammps, timing
 DECK = "in.drum2d.lmp"
 RADIUS = 0.4564
 OMEGA = 1.0
+TAG = "drum2d_10000"
+
+
+def settled_scene():
+    """The engine scene of the settled drum (LAMMPS settles it once, cached), and the LAMMPS data file."""
+    state_path = timing.prepare_state(DECK, TAG, {"R": RADIUS, "omega": OMEGA})
+    return cases.drum_scene(peer_lammps.read_data(state_path), RADIUS, OMEGA), state_path
 
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     timing.engine_arguments(ap, "drum2d")
     args = ap.parse_args(argv)
-    tag = "drum2d_10000"
-    state_path = timing.prepare_state(DECK, tag, {"R": RADIUS, "omega": OMEGA})
-    state = peer_lammps.read_data(state_path)
-    scene = cases.drum_scene(state, RADIUS, OMEGA)
+    scene, state_path = settled_scene()
     serial, lanes = timing.stepper_for(args, scene.n_particles)
     result = timing.CaseResult(case="rotating drum 10k", particles=scene.n_particles, steps=args.steps,
                                stepper=timing.stepper_name(serial, lanes, args.threads))
@@ -34,7 +38,7 @@ def main(argv: list[str] | None = None) -> None:
     print(f"[ours] {result.case}: {result.ours}", flush=True)
     if not args.no_lammps:
         for ranks, slot in ((1, result.lammps_1), (2, result.lammps_2)):
-            slot += timing.time_lammps(DECK, tag, state_path, args.steps, args.repeats, ranks)
+            slot += timing.time_lammps(DECK, TAG, state_path, args.steps, args.repeats, ranks)
             print(f"[lammps {ranks}] {result.case}: {slot}", flush=True)
     timing.write_results(args.name, [result], f"Rotating drum ({args.arch}, {args.precision}, "
                                               f"{timing.engine_label(args)})",

@@ -40,13 +40,12 @@ def collected(valgrind_output: str) -> int:
 
 
 def _scene(case: str, size: int):
-    from bench import cases, peer_lammps, timing
+    from bench import cases
 
     if case == "drum":
-        from bench.bench_drum import DECK, OMEGA, RADIUS
+        from bench.bench_drum import settled_scene
 
-        path = timing.prepare_state(DECK, "drum2d_10000", {"R": RADIUS, "omega": OMEGA})
-        return cases.drum_scene(peer_lammps.read_data(path), RADIUS, OMEGA)
+        return settled_scene()[0]
     from bench.bench_box2d import synthetic_state
 
     return cases.box_scene(synthetic_state(size))
