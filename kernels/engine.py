@@ -367,6 +367,7 @@ class Engine(StepperMixin, ForcesMixin):
         """Restore a save_state() dict onto an engine that has loaded the same scene."""
         for name in STATE_FIELDS:
             self.fields[name].from_numpy(np.asarray(state[name]))
+        self.pmode.fill(0)  # every pebble's contacts through the lists until the next rebuild sets the modes
         self.step_count = int(state["step_count"])
         self.dt = float(state["dt"])
 

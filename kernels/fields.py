@@ -83,6 +83,12 @@ def allocate(cfg: EngineConfig) -> dict[str, object]:
     # force, impact energy of a contact that began this step): one slot's six values in one cache line, so
     # the gather reads one line per contact where five fields made it read five
     f["c_out"] = slot_field(float, p, nl, vector=C_OUT)
+    # this step's sum of each pebble's pair contacts, accumulated in the pair phase (F_x, F_y, torque, peak
+    # |F_n|, peak impact energy) for the pebbles whose owners all run in the same lane, and which way the
+    # gather reads each pebble (1: this sum, 0: the lists). Both are written every step before they are read
+    # (not state)
+    f["p_acc"] = ti.Vector.field(5, float, shape=p)
+    f["pmode"] = ti.field(ti.i32, shape=p)
     # this step's sum of each pebble's wall contacts (F_x, F_y, torque, peak |F_n|, peak impact energy)
     f["w_out"] = ti.Vector.field(5, float, shape=p)
     f["wlist"] = slot_field(ti.i32, p, wl, buffers=2)

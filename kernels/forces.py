@@ -1,5 +1,4 @@
 """Contact forces on each pebble (particle-particle and particle-boundary) and the load reductions."""
-from __future__ import annotations
 
 import taichi as ti
 
@@ -10,9 +9,18 @@ from kernels.fields import C_EN, C_FN, C_FX, C_FY, C_TA, C_TB
 @ti.data_oriented
 class ForcesMixin:
     @ti.func
-    def _pair_contact(self, a, dt):
-        """The pair contacts that pebble a owns (its half list: partners of higher id), each once, into the
-        pair's slot (a, s).
+    def _pair_contact(self, a, dt, scatter: ti.template()):
+        """The pair contacts that pebble a owns (its half list: partners of higher id), each once.
+
+        Each contact's result reaches the pebbles' sums in the gather's order (lower-id owners first, in
+        increasing id, then a's own list in slot order) one of two ways, which give the same bits:
+        - *accumulated here* (``scatter``: this lane's pebbles in increasing id, one thread): a pebble
+          whose owners all run in its own lane (``pmode`` 1, set at the rebuild) has every lower-id owner's
+          contribution in ``p_acc`` before its own turn, adds its own list to it, and the gather reads one
+          sum (and clears it for the next step);
+        - *through the slot* ``c_out[a, s]``, which the gather reads back from the lists: a pebble with an
+          owner in another lane (which runs at the same time), and every pebble in the parallel stepper.
+        Accumulating here spares the gather the reverse-list walk and the slot reads.
 
         Everything of pebble a and its particle is read once into locals before the slot loop, and each
         slot's results are stored once: Taichi caches loop-invariant field reads itself only in serial
@@ -29,6 +37,12 @@ class ForcesMixin:
         inertia_a = self.inertia[oa]
         mat_a = self.mat[oa]
         arm_a = pa - self.x[oa]
+        here_a = False  # a's sum is accumulated here (see above)
+        acc = ti.Vector([0.0, 0.0, 0.0, 0.0, 0.0])  # F_x, F_y, torque, peak |F_n|, peak impact energy
+        if ti.static(scatter):
+            if self.pmode[a]:
+                here_a = True
+                acc = self.p_acc[a]
         for s in range(self.ncount[cur, a]):
             b = self.nlist[cur, a, s]
             ob = self.owner[b]
@@ -76,7 +90,23 @@ class ForcesMixin:
                     fn_abs = ti.abs(f_n)
                     torque_a = laws.cross2(arm_a + ra, f_ab) + m_roll
                     torque_b = laws.cross2(pb - self.x[ob] + rb, -f_ab) - m_roll
-            self.c_out[a, s] = ti.Vector([f_ab[0], f_ab[1], torque_a, torque_b, fn_abs, energy])
+            via_slot = True
+            if ti.static(scatter):
+                via_slot = not here_a
+                if self.pmode[b]:  # the same operations as the gather's reverse-list walk, in the same order
+                    old = self.p_acc[b]
+                    self.p_acc[b] = ti.Vector([old[0] - f_ab[0], old[1] - f_ab[1], old[2] + torque_b,
+                                               ti.max(old[3], fn_abs), ti.max(old[4], energy)])
+                else:
+                    via_slot = True
+                if here_a:
+                    acc = ti.Vector([acc[0] + f_ab[0], acc[1] + f_ab[1], acc[2] + torque_a,
+                                     ti.max(acc[3], fn_abs), ti.max(acc[4], energy)])
+            if via_slot:
+                self.c_out[a, s] = ti.Vector([f_ab[0], f_ab[1], torque_a, torque_b, fn_abs, energy])
+        if ti.static(scatter):
+            if here_a:
+                self.p_acc[a] = acc
 
     @ti.func
     def _pebble_walls(self, q, dt):
@@ -95,30 +125,42 @@ class ForcesMixin:
                 self.w_out[q] = ti.Vector([wf[0], wf[1], wt, wmax, wemax])
 
     @ti.func
-    def _pebble_load(self, q):
+    def _pebble_load(self, q, scatter: ti.template()):
         """Force, torque, peak |F_n| and impact energy on pebble q: its pair contacts in increasing partner
-        id (lower ids from the reverse list, then its own half list), then its walls (``_pebble_walls``)."""
+        id (lower ids from the reverse list, then its own half list, or their sum accumulated in the pair
+        phase: see ``_pair_contact``), then its walls (``_pebble_walls``)."""
         cur = self.current[None]
         cap = self.nlist.shape[2]
         force = ti.Vector([0.0, 0.0])
         torque = 0.0
         fmax = 0.0
         emax = 0.0
-        for r in range(self.rcount[q]):
-            code = self.rlist[q, r]
-            a = ti.raw_div(code, cap)  # codes are >= 0: no floor correction (`//` is Python's floor division)
-            s = code - a * cap
-            out = self.c_out[a, s]
-            force -= ti.Vector([out[C_FX], out[C_FY]])
-            torque += out[C_TB]
-            fmax = ti.max(fmax, out[C_FN])
-            emax = ti.max(emax, out[C_EN])
-        for s in range(self.ncount[cur, q]):
-            out = self.c_out[q, s]
-            force += ti.Vector([out[C_FX], out[C_FY]])
-            torque += out[C_TA]
-            fmax = ti.max(fmax, out[C_FN])
-            emax = ti.max(emax, out[C_EN])
+        lists = True
+        if ti.static(scatter):
+            if self.pmode[q]:
+                lists = False
+                acc = self.p_acc[q]
+                self.p_acc[q] = ti.Vector([0.0, 0.0, 0.0, 0.0, 0.0])  # the next step's sum starts here
+                force = ti.Vector([acc[0], acc[1]])
+                torque = acc[2]
+                fmax = acc[3]
+                emax = acc[4]
+        if lists:
+            for r in range(self.rcount[q]):
+                code = self.rlist[q, r]
+                a = ti.raw_div(code, cap)  # codes are >= 0: no floor correction (`//` is Python's floor division)
+                s = code - a * cap
+                out = self.c_out[a, s]
+                force -= ti.Vector([out[C_FX], out[C_FY]])
+                torque += out[C_TB]
+                fmax = ti.max(fmax, out[C_FN])
+                emax = ti.max(emax, out[C_EN])
+            for s in range(self.ncount[cur, q]):
+                out = self.c_out[q, s]
+                force += ti.Vector([out[C_FX], out[C_FY]])
+                torque += out[C_TA]
+                fmax = ti.max(fmax, out[C_FN])
+                emax = ti.max(emax, out[C_EN])
         wf = ti.Vector([0.0, 0.0])
         wt = 0.0
         wmax = 0.0

@@ -1,11 +1,14 @@
 """The time step as Taichi kernels: kick-drift, poses, neighbour rebuild, contact forces, kick, loads.
 
 Velocity Verlet (kick-drift-kick) with forces evaluated once per step. Neighbour lists are *half* lists:
-the lower-id pebble of a pair owns it, computes its contact once per step from its own history and stores
-the result in the pair's slot; every pebble then gathers its contacts in increasing partner id (reverse
-list first, then its own list), so no force is scattered with atomics and results are identical for any
-thread count and for each of the three ways of running a step: the parallel kernels (one parallel loop per
-phase, three launches a step), the serial kernel (n steps in one launch on one thread) and the lanes kernel
+the lower-id pebble of a pair owns it and computes its contact once per step from its own history. Every
+pebble sums its contacts in one fixed order, increasing partner id (lower-id owners first, then its own
+list), with no atomics: either the pair phase adds them up as it goes (one thread runs a lane's pebbles in
+increasing id, so a pebble whose owners all run in its lane gets them in that order), or the gather reads
+them back from the pairs' slots through the reverse lists. Both do the same operations in the same order,
+so results are identical for any thread count and for each of the three ways of running a step: the
+parallel kernels (one parallel loop per phase, three launches a step; slots only), the serial kernel
+(n steps in one launch on one thread) and the lanes kernel
 (n steps in one launch on several CPU threads that meet at a barrier between phases).
 """
 
@@ -127,11 +130,11 @@ class StepperMixin:
 
     @ti.kernel
     def _step_rebuild(self):
-        self._rebuild_lists(0, 1, False)
+        self._rebuild_lists(0, 1, False, False)
 
     @ti.kernel
     def _step_forces(self, dt: float):
-        self._forces(dt, 0, 1, False)
+        self._forces(dt, 0, 1, False, False)
 
     @ti.kernel
     def _step_many(self, step0: ti.i32, dt: float, n: ti.i32):
@@ -186,8 +189,8 @@ class StepperMixin:
     def _advance(self, t_new, dt, step, lane, lanes, sync: ti.template()):
         self._drift(t_new, dt, step, lane, lanes, sync)
         if self.rebuild[None]:  # 3. neighbour lists when needed (every lane reads the flag after the drift)
-            self._rebuild_lists(lane, lanes, sync)
-        self._forces(dt, lane, lanes, sync)
+            self._rebuild_lists(lane, lanes, sync, True)
+        self._forces(dt, lane, lanes, sync, True)
         self._sync(lanes, sync)  # the next drift changes `alive`, which this step's load chunks read
 
     @ti.func
@@ -266,18 +269,18 @@ class StepperMixin:
                     self.rebuild[None] = 1
 
     @ti.func
-    def _forces(self, dt, lane, lanes, sync: ti.template()):
+    def _forces(self, dt, lane, lanes, sync: ti.template(), scatter: ti.template()):
         # 4. each owned pair contact once and each pebble's walls, then per particle: gather them, second
         #    half kick
         lo, hi = _span(self.n_pebbles[None], lane, lanes)
         for a in range(lo, hi):
-            self._pair_contact(a, dt)
+            self._pair_contact(a, dt, scatter)
         for q in range(lo, hi):
             self._pebble_walls(q, dt)
         self._sync(lanes, sync)
         lo_i, hi_i = _span(self.n_particles[None], lane, lanes)
         for i in range(lo_i, hi_i):
-            self._gather_particle(i, dt)
+            self._gather_particle(i, dt, scatter)
         self._sync(lanes, sync)
         # 5. body loads and wear, reduced per fixed chunk of pebbles in index order
         lo_c, hi_c = _span(self.n_chunks[None], lane, lanes)
@@ -285,14 +288,14 @@ class StepperMixin:
             self._load_chunk(c, dt)
 
     @ti.func
-    def _gather_particle(self, i, dt):
+    def _gather_particle(self, i, dt, scatter: ti.template()):
         if self.alive[i]:
             f = self.mass[i] * self.gravity[None]
             tq = 0.0
             peak = 0.0
             energy = 0.0
             for q in range(self.first_pebble[i], self.first_pebble[i] + self.n_pebble[i]):
-                pf, pt, pmax, pe = self._pebble_load(q)
+                pf, pt, pmax, pe = self._pebble_load(q, scatter)
                 f += pf
                 tq += pt
                 peak = ti.max(peak, pmax)
@@ -305,7 +308,7 @@ class StepperMixin:
             self.w[i] = self.w[i] + 0.5 * dt * tq * self.inv_inertia[i]
 
     @ti.func
-    def _rebuild_lists(self, lane, lanes, sync: ti.template()):
+    def _rebuild_lists(self, lane, lanes, sync: ti.template(), scatter: ti.template()):
         lo_c, hi_c = _span(self.n_cells[None], lane, lanes)
         for c in range(lo_c, hi_c):
             self.cell_count[c] = 0
@@ -362,6 +365,13 @@ class StepperMixin:
             self.rcount[q] = 0
             if self.cell_of[q] >= 0:
                 self._build_reverse_list(q)
+            # q's contacts are summed in the pair phase (see ForcesMixin._pair_contact) if all its owners
+            # run in this lane: the lowest-id one (the reverse list's first) is in this lane's share
+            self.pmode[q] = 0
+            self.p_acc[q] = ti.Vector([0.0, 0.0, 0.0, 0.0, 0.0])
+            if ti.static(scatter):
+                if self.rcount[q] == 0 or ti.raw_div(self.rlist[q, 0], self.nlist.shape[2]) >= lo:
+                    self.pmode[q] = 1
         self._sync(lanes, sync)
         if lane == 0:
             self.current[None] = 1 - self.current[None]

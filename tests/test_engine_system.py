@@ -200,6 +200,46 @@ def test_checkpoint_resume_is_bit_identical():
         assert np.array_equal(ref[name], again[name]), name
 
 
+def _summed_in_lane_is_sound(eng, lanes: int) -> int:
+    """A pebble whose contacts the pair phase sums itself (pmode 1) must have all its owners in its own
+    lane (ids in its lane's share of the pebbles). Returns how many pebbles are in mode 1."""
+    p = eng.n_pebbles[None]
+    cap = eng.nlist.shape[2]
+    mode, rcount, rlist = eng.pmode.to_numpy()[:p], eng.rcount.to_numpy()[:p], eng.rlist.to_numpy()[:p]
+    for q in np.flatnonzero(mode):
+        lane = ((q + 1) * lanes - 1) // p  # stepper._span's share that holds q
+        owners = rlist[q, : rcount[q]] // cap
+        assert np.all(owners >= lane * p // lanes), (q, owners)
+    return int(mode.sum())
+
+
+@pytest.mark.skipif(thread_count() < 2, reason="needs two CPU threads")
+def test_rewinding_to_a_checkpoint_on_two_lanes_is_bit_identical():
+    """load_state onto an engine that kept stepping (no load in between): the lanes stepper's per-pebble
+    summation modes belong to the lists of the moment, so they must not survive into the restored lists.
+    Shuffled ids give many pebbles with owners in the other lane."""
+    rng = np.random.default_rng(5)
+    pos, rad, vel = hex_gas(12, 0.0098, 0.005, rng, 0.5)
+    order = rng.permutation(len(rad))
+    scene = disk_scene(pos[order], rad[order], material(friction=0.5), velocities=vel[order],
+                       segments=[(-0.1, -0.08, 0.1, -0.08)], wall_material=wall(friction=0.5),
+                       **world(gravity=(0.0, -9.81)))
+    eng = engine("linear", "spring", lanes=2)
+    eng.load(scene)
+    eng.step(300)
+    saved = eng.save_state()
+    eng.step(600)
+    ref = eng.save_state()
+    assert int(ref["n_rebuilds"]) > int(saved["n_rebuilds"]) + 1
+    assert 0 < _summed_in_lane_is_sound(eng, 2) < scene.n_pebbles  # both ways are in use
+    eng.load_state(saved)
+    _summed_in_lane_is_sound(eng, 2)
+    eng.step(600)
+    again = eng.save_state()
+    for name in ref:
+        assert np.array_equal(ref[name], again[name]), name
+
+
 def test_new_scene_compiles_nothing():
     eng = engine("linear")
     rng = np.random.default_rng(0)
