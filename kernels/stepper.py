@@ -317,6 +317,7 @@ class StepperMixin:
         lo, hi = _span(self.n_pebbles[None], lane, lanes)
         for q in range(lo, hi):
             self.cell_of[q] = -1
+            self.rcount[q] = 0
             if self.alive[self.owner[q]]:
                 cell = self._cell_index(self.ppos[q])
                 self.cell_of[q] = cell
@@ -357,14 +358,13 @@ class StepperMixin:
                 self._build_particle_list(q)
                 self._build_wall_list(q)
                 self.pbuild[q] = self.ppos[q]
+                self._post_reverse_entries(q)
             else:
                 self.ncount[1 - self.current[None], q] = 0
                 self.wcount[1 - self.current[None], q] = 0
         self._sync(lanes, sync)
         for q in range(lo, hi):
-            self.rcount[q] = 0
-            if self.cell_of[q] >= 0:
-                self._build_reverse_list(q)
+            self._sort_reverse_list(q)
             # q's contacts are summed in the pair phase (see ForcesMixin._pair_contact) if all its owners
             # run in this lane: the lowest-id one (the reverse list's first) is in this lane's share
             self.pmode[q] = 0
@@ -456,38 +456,38 @@ class StepperMixin:
             dmax[cur, q, slot] = dmax_new
 
     @ti.func
-    def _build_reverse_list(self, q):
-        """Slots (a * cap + s) of the new half lists of lower-id pebbles a that hold q, sorted by a."""
+    def _post_reverse_entries(self, q):
+        """Post each slot s of q's new half list to its partner's reverse list as the code q * cap + s
+        (an atomic count per partner: the entries land in any order, ``_sort_reverse_list`` orders them).
+
+        Posting from the list just built replaced a second search of the nine cells, which looked for q
+        in the list of every lower-id pebble near it: 900 of a rebuild's 1691 instructions per particle on
+        the drum (callgrind)."""
         new = 1 - self.current[None]
         cap = self.nlist.shape[2]
-        n = 0
-        cell = self.cell_of[q]
-        cx = cell % self.grid_nx[None]
-        cy = cell // self.grid_nx[None]
-        for dy in ti.static(range(-1, 2)):
-            for dx in ti.static(range(-1, 2)):
-                ix, iy = cx + dx, cy + dy
-                if 0 <= ix < self.grid_nx[None] and 0 <= iy < self.grid_ny[None]:
-                    c = iy * self.grid_nx[None] + ix
-                    for k in range(self.cell_start[c], self.cell_start[c] + self.cell_count[c]):
-                        a = self.sorted_ids[k]
-                        if a < q:
-                            slot = -1
-                            for s in range(self.ncount[new, a]):
-                                if self.nlist[new, a, s] == q:
-                                    slot = s
-                            if slot >= 0:
-                                code = a * cap + slot
-                                if n < cap:
-                                    pos = n
-                                    while pos > 0 and self.rlist[q, pos - 1] > code:
-                                        self.rlist[q, pos] = self.rlist[q, pos - 1]
-                                        pos -= 1
-                                    self.rlist[q, pos] = code
-                                else:
-                                    ti.atomic_max(self.overflow_neighbors[None], n + 1)
-                                n += 1
-        self.rcount[q] = ti.min(n, cap)
+        for s in range(self.ncount[new, q]):
+            b = self.nlist[new, q, s]
+            k = ti.atomic_add(self.rcount[b], 1)
+            if k < cap:
+                self.rlist[b, k] = q * cap + s
+
+    @ti.func
+    def _sort_reverse_list(self, q):
+        """Sort q's posted reverse-list codes (a * cap + s), so by owner a: the gather's summation order, the
+        same for any thread count. A list longer than the capacity is cut and reported."""
+        cap = self.nlist.shape[2]
+        n = self.rcount[q]
+        if n > cap:
+            ti.atomic_max(self.overflow_neighbors[None], n)
+            n = cap
+        for r in range(1, n):  # insertion sort: two or three entries, nearly always
+            code = self.rlist[q, r]
+            pos = r
+            while pos > 0 and self.rlist[q, pos - 1] > code:
+                self.rlist[q, pos] = self.rlist[q, pos - 1]
+                pos -= 1
+            self.rlist[q, pos] = code
+        self.rcount[q] = n
 
     @ti.func
     def _build_wall_list(self, q):
