@@ -368,6 +368,7 @@ class Engine(StepperMixin, ForcesMixin):
         for name in STATE_FIELDS:
             self.fields[name].from_numpy(np.asarray(state[name]))
         self.pmode.fill(0)  # every pebble's contacts through the lists until the next rebuild sets the modes
+        self._reindex_wall_pebbles()  # of the restored wall lists
         self.step_count = int(state["step_count"])
         self.dt = float(state["dt"])
 

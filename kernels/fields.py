@@ -43,7 +43,7 @@ def allocate(cfg: EngineConfig) -> dict[str, object]:
 
     for name in ("n_particles", "n_pebbles", "n_primitives", "n_bodies", "n_cells", "grid_nx", "grid_ny",
                  "current", "rebuild", "overflow_neighbors", "overflow_walls", "n_events", "removed",
-                 "n_rebuilds", "has_release", "chunk_size", "n_chunks", "fresh"):
+                 "n_rebuilds", "has_release", "chunk_size", "n_chunks", "fresh", "n_wall_ids"):
         scalar(name, ti.i32)
     for name in ("grid_h", "skin", "max_disp", "travel", "travel_rate", "wear_coefficient"):
         scalar(name)
@@ -91,6 +91,12 @@ def allocate(cfg: EngineConfig) -> dict[str, object]:
     f["pmode"] = ti.field(ti.i32, shape=p)
     # this step's sum of each pebble's wall contacts (F_x, F_y, torque, peak |F_n|, peak impact energy)
     f["w_out"] = ti.Vector.field(5, float, shape=p)
+    # the pebbles with wall candidates in the current wall lists, in increasing id (set at each rebuild),
+    # and where each load chunk's pebbles start among them: the wall and body-load loops visit these only
+    f["wall_ids"] = ti.field(ti.i32, shape=p)
+    f["chunk_first"] = ti.field(ti.i32, shape=c + 1)
+    for name in ("wblock_sum", "wblock_start"):  # prefix-sum blocks of 256 pebbles (stepper.SCAN_BLOCK)
+        f[name] = ti.field(ti.i32, shape=p // 256 + 1)
     f["wlist"] = slot_field(ti.i32, p, wl, buffers=2)
     f["wcount"] = ti.field(ti.i32, shape=(2, p))
     for prefix, slots in (("h", nl), ("hw", wl)):  # particle-contact and wall-contact history

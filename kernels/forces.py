@@ -241,11 +241,11 @@ class ForcesMixin:
 
     @ti.func
     def _load_chunk(self, c, dt):
-        """Body loads and wear of reduction chunk c: its pebbles' wall contacts, summed in index order."""
+        """Body loads and wear of reduction chunk c: its pebbles' wall contacts, summed in index order (the
+        pebbles without wall candidates add nothing, so ``wall_ids`` skips them)."""
         cur = self.current[None]
-        lo = c * self.chunk_size[None]
-        hi = ti.min(lo + self.chunk_size[None], self.n_pebbles[None])
-        for q in range(lo, hi):
+        for j in range(self.chunk_first[c], self.chunk_first[c + 1]):  # its pebbles with wall candidates
+            q = self.wall_ids[j]
             if self.alive[self.owner[q]]:
                 for s in range(self.wcount[cur, q]):
                     if self.hw_on[cur, q, s]:

@@ -275,8 +275,9 @@ class StepperMixin:
         lo, hi = _span(self.n_pebbles[None], lane, lanes)
         for a in range(lo, hi):
             self._pair_contact(a, dt, scatter)
-        for q in range(lo, hi):
-            self._pebble_walls(q, dt)
+        lo_w, hi_w = _span(self.n_wall_ids[None], lane, lanes)
+        for k in range(lo_w, hi_w):
+            self._pebble_walls(self.wall_ids[k], dt)
         self._sync(lanes, sync)
         lo_i, hi_i = _span(self.n_particles[None], lane, lanes)
         for i in range(lo_i, hi_i):
@@ -373,12 +374,56 @@ class StepperMixin:
                 if self.rcount[q] == 0 or ti.raw_div(self.rlist[q, 0], self.nlist.shape[2]) >= lo:
                     self.pmode[q] = 1
         self._sync(lanes, sync)
+        self._index_wall_pebbles(1 - self.current[None], lane, lanes, sync)
         if lane == 0:
             self.current[None] = 1 - self.current[None]
             self.travel[None] = 0.0
             self.n_rebuilds[None] = self.n_rebuilds[None] + 1
             self.rebuild[None] = 0
         self._sync(lanes, sync)  # every lane sees the new `current` before it uses the lists
+
+    @ti.func
+    def _index_wall_pebbles(self, buf, lane, lanes, sync: ti.template()):
+        """``wall_ids``: the pebbles with wall candidates in wall lists ``buf``, in increasing id, by a blocked
+        prefix sum like the cells'; ``chunk_first[c]``: where load chunk c's pebbles start among them.
+
+        The wall phase and the body-load chunks used to visit every pebble for the 2-5 % that have wall
+        candidates (a bed, the drum): about 17 instructions per pebble and step."""
+        n = self.n_pebbles[None]
+        chunk = self.chunk_size[None]
+        nb = (n + SCAN_BLOCK - 1) // SCAN_BLOCK
+        lo_b, hi_b = _span(nb, lane, lanes)
+        for blk in range(lo_b, hi_b):
+            total = 0
+            for q in range(blk * SCAN_BLOCK, ti.min((blk + 1) * SCAN_BLOCK, n)):
+                if self.wcount[buf, q] > 0:
+                    total += 1
+            self.wblock_sum[blk] = total
+        self._sync(lanes, sync)
+        if lane == 0:
+            start = 0
+            ti.loop_config(serialize=True)
+            for blk in range(nb):
+                self.wblock_start[blk] = start
+                start += self.wblock_sum[blk]
+            self.n_wall_ids[None] = start
+            ti.loop_config(serialize=True)
+            for c in range((n + chunk - 1) // chunk, self.n_chunks[None] + 1):  # chunks past the last pebble
+                self.chunk_first[c] = start
+        self._sync(lanes, sync)
+        for blk in range(lo_b, hi_b):
+            pos = self.wblock_start[blk]
+            for q in range(blk * SCAN_BLOCK, ti.min((blk + 1) * SCAN_BLOCK, n)):
+                if q % chunk == 0:
+                    self.chunk_first[q // chunk] = pos
+                if self.wcount[buf, q] > 0:
+                    self.wall_ids[pos] = q
+                    pos += 1
+        self._sync(lanes, sync)
+
+    @ti.kernel
+    def _reindex_wall_pebbles(self):
+        self._index_wall_pebbles(self.current[None], 0, 1, False)
 
     @ti.func
     def _cell_index(self, p):
