@@ -72,12 +72,10 @@ def main(argv: list[str] | None = None) -> None:
             state.position, state.velocity = st["position"], st["velocity"]
             state.angular_velocity = st["angular_velocity"]
             scene = cases.box_scene(state)
-        result.ours, result.rebuilds = timing.time_engine(engine, scene, args.steps, args.repeats)
-        print(f"[ours] {result.case}: {result.ours}", flush=True)
+        lammps = None
         if not args.no_lammps and state_path is not None:
-            for ranks, slot in ((1, result.lammps_1), (2, result.lammps_2)):
-                slot += timing.time_lammps(DECK, tag, state_path, args.steps, args.repeats, ranks)
-                print(f"[lammps {ranks}] {result.case}: {slot}", flush=True)
+            lammps = timing.lammps_runs(DECK, tag, state_path, args.steps)
+        timing.time_case(result, engine, scene, args.steps, args.repeats, lammps)
         results.append(result)
     timing.write_results(args.name, results, f"Settled 2D bed ({args.arch}, {args.precision}, "
                                              f"{timing.engine_label(args)})",

@@ -34,12 +34,8 @@ def main(argv: list[str] | None = None) -> None:
                                stepper=timing.stepper_name(serial, lanes, args.threads))
     engine = timing.bench_engine(scene.n_particles, args.arch, args.precision, args.threads, serial=serial,
                                    lanes=lanes)
-    result.ours, result.rebuilds = timing.time_engine(engine, scene, args.steps, args.repeats)
-    print(f"[ours] {result.case}: {result.ours}", flush=True)
-    if not args.no_lammps:
-        for ranks, slot in ((1, result.lammps_1), (2, result.lammps_2)):
-            slot += timing.time_lammps(DECK, TAG, state_path, args.steps, args.repeats, ranks)
-            print(f"[lammps {ranks}] {result.case}: {slot}", flush=True)
+    lammps = None if args.no_lammps else timing.lammps_runs(DECK, TAG, state_path, args.steps)
+    timing.time_case(result, engine, scene, args.steps, args.repeats, lammps)
     timing.write_results(args.name, [result], f"Rotating drum ({args.arch}, {args.precision}, "
                                               f"{timing.engine_label(args)})",
                          label=timing.engine_label(args),

@@ -6,6 +6,7 @@ import os
 import platform
 import statistics
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -61,6 +62,11 @@ def time_lammps(deck: str, tag: str, state: Path, steps: int, repeats: int, rank
     return out
 
 
+def lammps_runs(deck: str, tag: str, state: Path, steps: int) -> Callable[[int], list[float]]:
+    """``runs(ranks)``: one timed LAMMPS run of the case on that many ranks (for ``time_case``)."""
+    return lambda ranks: time_lammps(deck, tag, state, steps, 1, ranks)
+
+
 def engine_arguments(ap, name: str) -> None:
     """Options every engine-vs-LAMMPS bench takes."""
     ap.add_argument("--steps", type=int, default=2000)
@@ -89,18 +95,38 @@ def bench_engine(n: int, arch: str = "cpu", precision: str = "f64", threads: int
 
 
 def time_engine(engine, scene: Scene, steps: int, repeats: int, warm: int = 200) -> tuple[list[float], int]:
-    """Load the scene once, warm up (compiles), then time ``repeats`` blocks of ``steps`` steps."""
-    engine.load(scene)
-    engine.step(warm)
+    """Time ``repeats`` runs of ``steps`` steps, each from a fresh load of the scene and ``warm`` untimed
+    steps (the first run compiles): the stretch of the trajectory that each LAMMPS repeat times (``nwarm``
+    untimed and ``nrun`` timed steps from the settled state). Consecutive blocks of one run would time
+    later stretches instead, and a turning drum gets slower as its flow develops (3.7 -> 3.3e7 over three
+    blocks of 2000 steps, measured). Returns the rates and the rebuilds of the last run."""
     rates = []
     for _ in range(repeats):
+        engine.load(scene)
+        engine.step(warm)
         t0 = time.perf_counter()
         engine.step(steps)
         rates.append(scene.n_particles * steps / (time.perf_counter() - t0))
-    alive = engine.counters()["alive"]
-    if alive != scene.n_particles:
-        raise RuntimeError(f"{scene.n_particles - alive} particles left the domain during the bench")
+        alive = engine.counters()["alive"]
+        if alive != scene.n_particles:
+            raise RuntimeError(f"{scene.n_particles - alive} particles left the domain during the bench")
     return rates, engine.counters()["rebuilds"]
+
+
+def time_case(result: CaseResult, engine, scene: Scene, steps: int, repeats: int,
+              lammps: Callable[[int], list[float]] | None) -> None:
+    """Fill ``result``: this engine, then LAMMPS on 1 and on 2 ranks (``lammps(ranks)``: one timed run),
+    ``repeats`` times over. Interleaved, a slow spell of a shared VM slows all three rather than one."""
+    for _ in range(repeats):
+        rates, result.rebuilds = time_engine(engine, scene, steps, 1)
+        result.ours += rates
+        if lammps is not None:
+            result.lammps_1 += lammps(1)
+            result.lammps_2 += lammps(2)
+    print(f"[ours] {result.case}: {result.ours}", flush=True)
+    if lammps is not None:
+        print(f"[lammps 1] {result.case}: {result.lammps_1}", flush=True)
+        print(f"[lammps 2] {result.case}: {result.lammps_2}", flush=True)
 
 
 def _fmt(x: float | None, spec: str = ".3g") -> str:
