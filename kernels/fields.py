@@ -85,8 +85,8 @@ def allocate(cfg: EngineConfig) -> dict[str, object]:
     f["c_out"] = slot_field(float, p, nl, vector=C_OUT)
     # this step's sum of each pebble's pair contacts, accumulated in the pair phase (F_x, F_y, torque, peak
     # |F_n|, peak impact energy) for the pebbles whose owners all run in the same lane, and which way the
-    # gather reads each pebble (1: this sum, 0: the lists). Both are written every step before they are read
-    # (not state)
+    # gather reads each pebble (1: this sum, 0: the lists). Not state: the sums are cleared as the gather
+    # reads them, the modes are set at each rebuild and cleared by load_state
     f["p_acc"] = ti.Vector.field(5, float, shape=p)
     f["pmode"] = ti.field(ti.i32, shape=p)
     # this step's sum of each pebble's wall contacts (F_x, F_y, torque, peak |F_n|, peak impact energy)

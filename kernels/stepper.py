@@ -388,7 +388,7 @@ class StepperMixin:
         prefix sum like the cells'; ``chunk_first[c]``: where load chunk c's pebbles start among them.
 
         The wall phase and the body-load chunks used to visit every pebble for the 2-5 % that have wall
-        candidates (a bed, the drum): about 17 instructions per pebble and step."""
+        candidates (a bed, the drum): 38-48 instructions per pebble and step (callgrind)."""
         n = self.n_pebbles[None]
         chunk = self.chunk_size[None]
         nb = (n + SCAN_BLOCK - 1) // SCAN_BLOCK
