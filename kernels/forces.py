@@ -96,12 +96,12 @@ class ForcesMixin:
                 if self.pmode[b]:  # the same operations as the gather's reverse-list walk, in the same order
                     old = self.p_acc[b]
                     self.p_acc[b] = ti.Vector([old[0] - f_ab[0], old[1] - f_ab[1], old[2] + torque_b,
-                                               ti.max(old[3], fn_abs), ti.max(old[4], energy)])
+                                               laws.larger(old[3], fn_abs), laws.larger(old[4], energy)])
                 else:
                     via_slot = True
                 if here_a:
                     acc = ti.Vector([acc[0] + f_ab[0], acc[1] + f_ab[1], acc[2] + torque_a,
-                                     ti.max(acc[3], fn_abs), ti.max(acc[4], energy)])
+                                     laws.larger(acc[3], fn_abs), laws.larger(acc[4], energy)])
             if via_slot:
                 self.c_out[a, s] = ti.Vector([f_ab[0], f_ab[1], torque_a, torque_b, fn_abs, energy])
         if ti.static(scatter):
@@ -153,14 +153,14 @@ class ForcesMixin:
                 out = self.c_out[a, s]
                 force -= ti.Vector([out[C_FX], out[C_FY]])
                 torque += out[C_TB]
-                fmax = ti.max(fmax, out[C_FN])
-                emax = ti.max(emax, out[C_EN])
+                fmax = laws.larger(fmax, out[C_FN])
+                emax = laws.larger(emax, out[C_EN])
             for s in range(self.ncount[cur, q]):
                 out = self.c_out[q, s]
                 force += ti.Vector([out[C_FX], out[C_FY]])
                 torque += out[C_TA]
-                fmax = ti.max(fmax, out[C_FN])
-                emax = ti.max(emax, out[C_EN])
+                fmax = laws.larger(fmax, out[C_FN])
+                emax = laws.larger(emax, out[C_EN])
         wf = ti.Vector([0.0, 0.0])
         wt = 0.0
         wmax = 0.0
@@ -171,7 +171,7 @@ class ForcesMixin:
             wt = out[2]
             wmax = out[3]
             wemax = out[4]
-        return force + wf, torque + wt, ti.max(fmax, wmax), ti.max(emax, wemax)
+        return force + wf, torque + wt, laws.larger(fmax, wmax), laws.larger(emax, wemax)
 
     @ti.func
     def _wall_forces(self, q, o, arm, dt):
@@ -224,11 +224,11 @@ class ForcesMixin:
                 self.inertia[o], self.hw_ft[cur, q, s], roll_old, dmax_old, dt)
             if self.hw_on[cur, q, s] == 0:
                 e_imp = 0.5 * m_eff * v_n * v_n
-                emax = ti.max(emax, e_imp)
+                emax = laws.larger(emax, e_imp)
                 self.wl_impact[q, s] = e_imp
             self._store_history(self.hw_ft, self.hw_on, self.hw_roll, self.hw_dmax, q, s, 1, ft, roll, dmax)
             f = f_n * n + f_t * t
-            fmax = ti.max(fmax, ti.abs(f_n))
+            fmax = laws.larger(fmax, ti.abs(f_n))
             force += f
             torque += laws.cross2(arm + r_p, f) + m_roll
             # reaction on the body: force, torque about its rotation centre, power it delivers

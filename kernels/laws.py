@@ -11,6 +11,14 @@ import taichi as ti
 
 
 @ti.func
+def larger(a, b):
+    """max(a, b) as one compare and select (x86 ``maxsd``), for operands that are never NaN or -0.0 (peak
+    forces and energies, a normal force against 0). ``ti.max`` is IEEE maxNum, which returns the number when
+    the other operand is NaN: a NaN test and a blend on top of every max, in the hottest loops."""
+    return ti.select(a > b, a, b)
+
+
+@ti.func
 def normal_linear(overlap, v_n, stiffness, damping_ratio, m_eff):
     """Linear visco-elastic: F_n = k_n delta - c_n v_n, c_n = 2 zeta sqrt(m* k_n) (zeta from restitution)."""
     return stiffness * overlap - 2.0 * damping_ratio * ti.sqrt(m_eff * stiffness) * v_n
@@ -49,7 +57,7 @@ def tangential_spring(spring_force, v_t, k_t, c_t, friction, f_n, dt):
     """
     spring = spring_force - k_t * v_t * dt
     trial = spring - c_t * v_t
-    cap = friction * ti.max(f_n, 0.0)
+    cap = friction * larger(f_n, 0.0)
     f_t = trial
     if ti.abs(trial) > cap:
         f_t = cap if trial > 0.0 else -cap

@@ -299,12 +299,12 @@ class StepperMixin:
                 pf, pt, pmax, pe = self._pebble_load(q, scatter)
                 f += pf
                 tq += pt
-                peak = ti.max(peak, pmax)
-                energy = ti.max(energy, pe)
+                peak = laws.larger(peak, pmax)
+                energy = laws.larger(energy, pe)
             self.force[i] = f
             self.torque[i] = tq
-            self.peak_force[i] = ti.max(self.peak_force[i], peak)
-            self.peak_energy[i] = ti.max(self.peak_energy[i], energy)
+            self.peak_force[i] = laws.larger(self.peak_force[i], peak)
+            self.peak_energy[i] = laws.larger(self.peak_energy[i], energy)
             self.v[i] = self.v[i] + 0.5 * dt * f * self.inv_mass[i]  # (no `+=`: see _drift_particle)
             self.w[i] = self.w[i] + 0.5 * dt * tq * self.inv_inertia[i]
 
