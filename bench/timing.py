@@ -52,19 +52,18 @@ def prepare_state(deck: str, tag: str, variables: dict[str, object], ranks: int 
     return state
 
 
-def time_lammps(deck: str, tag: str, state: Path, steps: int, repeats: int, ranks: int) -> list[float]:
-    out = []
-    for _ in range(repeats):
-        log = peer_lammps.run_deck(deck, {"mode": "bench", "state": state.name, "nrun": steps}, WORK / tag,
-                                   ranks=ranks)
-        seconds, n_steps, atoms = peer_lammps.timed_loop(log)
-        out.append(atoms * n_steps / seconds)
-    return out
+def time_lammps(deck: str, tag: str, state: Path, steps: int, ranks: int) -> float:
+    """One timed LAMMPS run of the case (``nwarm`` untimed, then ``steps`` timed steps from the settled state)
+    on ``ranks`` MPI ranks: particle-steps per second of its "Loop time"."""
+    log = peer_lammps.run_deck(deck, {"mode": "bench", "state": state.name, "nrun": steps}, WORK / tag,
+                               ranks=ranks)
+    seconds, n_steps, atoms = peer_lammps.timed_loop(log)
+    return atoms * n_steps / seconds
 
 
-def lammps_runs(deck: str, tag: str, state: Path, steps: int) -> Callable[[int], list[float]]:
+def lammps_runs(deck: str, tag: str, state: Path, steps: int) -> Callable[[int], float]:
     """``runs(ranks)``: one timed LAMMPS run of the case on that many ranks (for ``time_case``)."""
-    return lambda ranks: time_lammps(deck, tag, state, steps, 1, ranks)
+    return lambda ranks: time_lammps(deck, tag, state, steps, ranks)
 
 
 def engine_arguments(ap, name: str) -> None:
@@ -94,35 +93,33 @@ def bench_engine(n: int, arch: str = "cpu", precision: str = "f64", threads: int
     return shared_engine(cfg, arch=arch, precision=precision, threads=threads)
 
 
-def time_engine(engine, scene: Scene, steps: int, repeats: int, warm: int = 200) -> tuple[list[float], int]:
-    """Time ``repeats`` runs of ``steps`` steps, each from a fresh load of the scene and ``warm`` untimed
-    steps (the first run compiles): the stretch of the trajectory that each LAMMPS repeat times (``nwarm``
-    untimed and ``nrun`` timed steps from the settled state). Consecutive blocks of one run would time
-    later stretches instead, and a turning drum gets slower as its flow develops (3.7 -> 3.3e7 over three
-    blocks of 2000 steps, measured). Returns the rates and the rebuilds of the last run."""
-    rates = []
-    for _ in range(repeats):
-        engine.load(scene)
-        engine.step(warm)
-        t0 = time.perf_counter()
-        engine.step(steps)
-        rates.append(scene.n_particles * steps / (time.perf_counter() - t0))
-        alive = engine.counters()["alive"]
-        if alive != scene.n_particles:
-            raise RuntimeError(f"{scene.n_particles - alive} particles left the domain during the bench")
-    return rates, engine.counters()["rebuilds"]
+def time_engine(engine, scene: Scene, steps: int, warm: int = 200) -> tuple[float, int]:
+    """One timed run of ``steps`` steps from a fresh load of the scene and ``warm`` untimed steps (the first
+    run compiles): the stretch of the trajectory that each LAMMPS run times (``nwarm`` untimed and ``nrun``
+    timed steps from the settled state). Consecutive blocks of one run would time later stretches instead,
+    and a turning drum gets slower as its flow develops (3.7 -> 3.3e7 over three blocks of 2000 steps,
+    measured). Returns the rate and the run's rebuilds."""
+    engine.load(scene)
+    engine.step(warm)
+    t0 = time.perf_counter()
+    engine.step(steps)
+    rate = scene.n_particles * steps / (time.perf_counter() - t0)
+    counters = engine.counters()
+    if counters["alive"] != scene.n_particles:
+        raise RuntimeError(f"{scene.n_particles - counters['alive']} particles left the domain during the bench")
+    return rate, counters["rebuilds"]
 
 
 def time_case(result: CaseResult, engine, scene: Scene, steps: int, repeats: int,
-              lammps: Callable[[int], list[float]] | None) -> None:
+              lammps: Callable[[int], float] | None) -> None:
     """Fill ``result``: this engine, then LAMMPS on 1 and on 2 ranks (``lammps(ranks)``: one timed run),
     ``repeats`` times over. Interleaved, a slow spell of a shared VM slows all three rather than one."""
     for _ in range(repeats):
-        rates, result.rebuilds = time_engine(engine, scene, steps, 1)
-        result.ours += rates
+        rate, result.rebuilds = time_engine(engine, scene, steps)
+        result.ours.append(rate)
         if lammps is not None:
-            result.lammps_1 += lammps(1)
-            result.lammps_2 += lammps(2)
+            result.lammps_1.append(lammps(1))
+            result.lammps_2.append(lammps(2))
     print(f"[ours] {result.case}: {result.ours}", flush=True)
     if lammps is not None:
         print(f"[lammps 1] {result.case}: {result.lammps_1}", flush=True)

@@ -110,19 +110,18 @@ class ForcesMixin:
 
     @ti.func
     def _pebble_walls(self, q, dt):
-        """Pebble q's wall contacts, summed into its slot of ``w_out`` for the gather (a pebble without wall
-        candidates keeps a stale slot, which the gather does not read).
+        """Pebble q's wall contacts, summed into its slot of ``w_out`` for the gather. Called for the pebbles
+        of ``wall_ids`` only, which all have wall candidates (a pebble without them keeps a stale slot, which
+        the gather does not read).
 
         A loop of its own, run in the pair phase. Inlined into the gather, the wall code (closest points,
         joint rule, the law, the per-slot stores) cost every pebble, walls or not: 92 of the gather's 298
         instructions per particle-step on a bed where 2 % of the particles have wall candidates (callgrind).
         Split out, a step runs 629 instead of 695 instructions per particle-step (see docs/performance.md)."""
-        cur = self.current[None]
-        if self.wcount[cur, q] > 0:
-            o = self.owner[q]
-            if self.alive[o]:
-                wf, wt, wmax, wemax = self._wall_forces(q, o, self.ppos[q] - self.x[o], dt)
-                self.w_out[q] = ti.Vector([wf[0], wf[1], wt, wmax, wemax])
+        o = self.owner[q]
+        if self.alive[o]:
+            wf, wt, wmax, wemax = self._wall_forces(q, o, self.ppos[q] - self.x[o], dt)
+            self.w_out[q] = ti.Vector([wf[0], wf[1], wt, wmax, wemax])
 
     @ti.func
     def _pebble_load(self, q, scatter: ti.template()):
