@@ -64,7 +64,7 @@ def main(argv: list[str] | None = None) -> None:
         result = timing.CaseResult(case=f"settled bed {n // 1000}k", particles=scene.n_particles,
                                    steps=args.steps, stepper=timing.stepper_name(serial, lanes, args.threads))
         engine = timing.bench_engine(scene.n_particles, args.arch, args.precision, args.threads, serial=serial,
-                                   lanes=lanes)
+                                   lanes=lanes, clumps=args.clumps, peaks=args.peaks)
         if args.synthetic:  # let the touching lattice sit down under gravity first
             engine.load(scene)
             engine.step(2000)
@@ -80,8 +80,7 @@ def main(argv: list[str] | None = None) -> None:
     timing.write_results(args.name, results, f"Settled 2D bed ({args.arch}, {args.precision}, "
                                              f"{timing.engine_label(args)})",
                          label=timing.engine_label(args),
-                         extra={"arch": args.arch, "precision": args.precision, "threads": args.threads,
-                                "stepper": args.stepper})
+                         extra=timing.engine_extra(args))
 
 
 if __name__ == "__main__":

@@ -33,14 +33,13 @@ def main(argv: list[str] | None = None) -> None:
     result = timing.CaseResult(case="rotating drum 10k", particles=scene.n_particles, steps=args.steps,
                                stepper=timing.stepper_name(serial, lanes, args.threads))
     engine = timing.bench_engine(scene.n_particles, args.arch, args.precision, args.threads, serial=serial,
-                                   lanes=lanes)
+                                   lanes=lanes, clumps=args.clumps, peaks=args.peaks)
     lammps = None if args.no_lammps else timing.lammps_runs(DECK, TAG, state_path, args.steps)
     timing.time_case(result, engine, scene, args.steps, args.repeats, lammps)
     timing.write_results(args.name, [result], f"Rotating drum ({args.arch}, {args.precision}, "
                                               f"{timing.engine_label(args)})",
                          label=timing.engine_label(args),
-                         extra={"arch": args.arch, "precision": args.precision, "threads": args.threads,
-                                "stepper": args.stepper,
+                         extra={**timing.engine_extra(args),
                                 "wall_damping_note": "LAMMPS wall damping uses the particle-pair m* (m/2); "
                                                      "the engine uses m* = m at walls: sqrt(2) more damping"})
 

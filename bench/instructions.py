@@ -51,12 +51,13 @@ def _scene(case: str, size: int):
     return cases.box_scene(synthetic_state(size))
 
 
-def _inner(case: str, size: int, steps: int) -> None:
+def _inner(case: str, size: int, steps: int, clumps: bool = False, peaks: bool = False) -> None:
     """Runs under callgrind: counts one step(steps) call and prints the particle count."""
     from bench import timing
 
     scene = _scene(case, size)
-    engine = timing.bench_engine(scene.n_particles, "cpu", "f64", 1, serial=True, lanes=1)
+    engine = timing.bench_engine(scene.n_particles, "cpu", "f64", 1, serial=True, lanes=1, clumps=clumps,
+                                 peaks=peaks)
     engine.load(scene)
     engine.step(5)
     engine.counters()  # waits for the launch
@@ -68,22 +69,24 @@ def _inner(case: str, size: int, steps: int) -> None:
     print(f"particles={scene.n_particles} rebuilds={engine.counters()['rebuilds']}", flush=True)
 
 
-def count(case: str, size: int, steps: int) -> dict[str, float]:
+def count(case: str, size: int, steps: int, clumps: bool = False, peaks: bool = False) -> dict[str, float]:
     """Instructions per particle-step of `case` (two callgrind runs; see the module docstring)."""
     totals, particles = [], 0
+    flags = [flag for flag, on in (("--clumps", clumps), ("--peaks", peaks)) if on]
     for n in (SHORT, SHORT + steps):
         with tempfile.TemporaryDirectory() as tmp:
             out = subprocess.run(
                 ["valgrind", "--tool=callgrind", "--instr-atstart=no", f"--callgrind-out-file={tmp}/cg.out",
                  sys.executable, "-m", "bench.instructions", "--case", case, "--size", str(size),
-                 "--inner", str(n)],
+                 "--inner", str(n), *flags],
                 capture_output=True, text=True, check=False, cwd=Path(__file__).resolve().parent.parent)
         if out.returncode != 0:
             raise RuntimeError(f"valgrind run failed ({out.returncode}):\n{out.stderr[-2000:]}")
         totals.append(collected(out.stderr))
         particles = int(re.search(r"particles=([0-9]+)", out.stdout).group(1))
     per = (totals[1] - totals[0]) / (steps * particles)
-    return {"case": case, "particles": particles, "steps": steps, "instructions_per_particle_step": per}
+    return {"case": case, "particles": particles, "steps": steps, "clumps": clumps, "peaks": peaks,
+            "instructions_per_particle_step": per}
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -92,12 +95,14 @@ def main(argv: list[str] | None = None) -> None:
                     help="box: the synthetic settled bed of bench_box2d; drum: the 10k LAMMPS drum state")
     ap.add_argument("--size", type=int, default=20_000, help="disks of the box bed (the drum has 10k)")
     ap.add_argument("--steps", type=int, default=50)
+    ap.add_argument("--clumps", action="store_true", help="the engine built for clumps (see bench.timing)")
+    ap.add_argument("--peaks", action="store_true", help="with the damage peaks (see bench.timing)")
     ap.add_argument("--inner", type=int, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.inner is not None:
-        _inner(args.case, args.size, args.inner)
+        _inner(args.case, args.size, args.inner, args.clumps, args.peaks)
         return
-    result = count(args.case, args.size, args.steps)
+    result = count(args.case, args.size, args.steps, args.clumps, args.peaks)
     print(f"{result['case']} ({result['particles']} particles): "
           f"{result['instructions_per_particle_step']:.0f} instructions per particle-step")
     RESULTS.mkdir(exist_ok=True)

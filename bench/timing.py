@@ -78,18 +78,27 @@ def engine_arguments(ap, name: str) -> None:
                          "threads; parallel: a parallel loop per phase on --threads threads")
     ap.add_argument("--serial", dest="stepper", action="store_const", const="serial", help="= --stepper serial")
     ap.add_argument("--precision", default="f64")
+    ap.add_argument("--peaks", action="store_true",
+                    help="also track each disk's peak contact force and impact energy (the seed-damage indices; "
+                         "the LAMMPS decks compute neither, so the bench leaves them out by default)")
+    ap.add_argument("--clumps", action="store_true",
+                    help="the engine built for clumps (EngineConfig.clumps=True) although every bench particle "
+                         "is one disk: pebble poses and lever arms as a seed-shape run pays them")
     ap.add_argument("--no-lammps", action="store_true", help="time this engine only")
     ap.add_argument("--name", default=name, help="results file name (bench/results/NAME.md/json)")
 
 
 def bench_engine(n: int, arch: str = "cpu", precision: str = "f64", threads: int | None = 2,
-                 neighbors: int = 12, serial: bool = False, lanes: int = 1):
-    """An engine sized for an n-disk bench case with a few walls (one per process and configuration)."""
+                 neighbors: int = 12, serial: bool = False, lanes: int = 1, clumps: bool = False,
+                 peaks: bool = False):
+    """An engine sized for an n-disk bench case with a few walls (one per process and configuration). The
+    bench cases are disks, so by default the engine is built for disks (``clumps=False``, what `workbench
+    run` builds for a design whose seeds are disks) and without the damage peaks (LAMMPS computes none)."""
     from kernels.config import EngineConfig
     from kernels.engine import shared_engine
 
     cfg = EngineConfig(particles=n, primitives=8, bodies=2, materials=2, neighbors=neighbors, wall_neighbors=4,
-                       cells=1 << 22, chunks=16, serial=serial, lanes=lanes)
+                       cells=1 << 22, chunks=16, serial=serial, lanes=lanes, clumps=clumps, peaks=peaks)
     return shared_engine(cfg, arch=arch, precision=precision, threads=threads)
 
 
@@ -145,10 +154,18 @@ def stepper_name(serial: bool, lanes: int, threads: int) -> str:
 
 
 def engine_label(args) -> str:
-    """How our engine ran: the stepper the workbench picks per size, the serial one or the parallel one."""
-    return {"auto": "stepper as `workbench run` picks it", "serial": "serial stepper",
-            "lanes": f"lanes stepper, {args.threads} threads"}.get(
-        args.stepper, f"{args.threads} threads")
+    """How our engine ran: the stepper the workbench picks per size, the serial one or the parallel one, and
+    what it computes beyond the LAMMPS deck's work."""
+    label = {"auto": "stepper as `workbench run` picks it", "serial": "serial stepper",
+             "lanes": f"lanes stepper, {args.threads} threads"}.get(args.stepper, f"{args.threads} threads")
+    extras = [name for name, on in (("clump build", args.clumps), ("damage peaks", args.peaks)) if on]
+    return label + "".join(f", {e}" for e in extras)
+
+
+def engine_extra(args) -> dict:
+    """The engine's settings for a results JSON."""
+    return {"arch": args.arch, "precision": args.precision, "threads": args.threads, "stepper": args.stepper,
+            "clumps": args.clumps, "peaks": args.peaks}
 
 
 def markdown(results: list[CaseResult], title: str, label: str = "2 threads") -> str:

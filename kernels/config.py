@@ -25,6 +25,12 @@ class EngineConfig:
     rolling: str = "none"
     serial: bool = False  # all steps of step(n) in one launch, no thread-pool hand-off per loop (CPU)
     lanes: int = 1  # threads sharing that launch (serial only, CPU only, at most the runtime's threads)
+    # Work a scene may not need, compiled out when switched off (the contact forces do not change, bit for bit):
+    # clumps=False: every particle is one disk at its centre (no pebble poses, no owner look-ups, no lever
+    # arms); load() refuses a scene with a multi-disk clump or an offset disk.
+    # peaks=False: no per-particle peak contact force and impact energy (the seed-damage indices read 0).
+    clumps: bool = True
+    peaks: bool = True
 
     def __post_init__(self) -> None:
         if self.normal not in NORMAL_MODELS:

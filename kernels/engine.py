@@ -73,6 +73,8 @@ class Engine(StepperMixin, ForcesMixin):
                                  "use lanes <= threads")
         self.normal = self.config.normal
         self.rolling = self.config.rolling
+        self.clumps = self.config.clumps
+        self.peaks = self.config.peaks
         self.fields = allocate(self.config)
         for name, value in self.fields.items():
             setattr(self, name, value)
@@ -129,6 +131,10 @@ class Engine(StepperMixin, ForcesMixin):
         owner = scene.pebble_owner.astype(np.int32)
         if p and np.any(np.diff(owner) < 0):
             raise ValueError("scene.pebble_owner must be sorted (pebbles grouped by particle)")
+        if not cfg.clumps and not scene.disks_only:
+            raise ValueError("this engine was built with EngineConfig(clumps=False), for scenes of single "
+                             "disks at their centres, but the scene has a multi-disk clump or an offset disk; "
+                             "build the engine with clumps=True")
         first = np.searchsorted(owner, np.arange(n)).astype(np.int32)
         count = np.bincount(owner, minlength=n).astype(np.int32)
         put("first_pebble", first, n)
@@ -368,9 +374,22 @@ class Engine(StepperMixin, ForcesMixin):
         for name in STATE_FIELDS:
             self.fields[name].from_numpy(np.asarray(state[name]))
         self.pmode.fill(0)  # every pebble's contacts through the lists until the next rebuild sets the modes
+        if _lists_hold_dead_pebbles(state, self.owner.to_numpy()):
+            self.rebuild[None] = 1  # a state from a build that kept dead pebbles in the lists until a rebuild
         self._reindex_wall_pebbles()  # of the restored wall lists
         self.step_count = int(state["step_count"])
         self.dt = float(state["dt"])
+
+
+def _lists_hold_dead_pebbles(state: dict[str, np.ndarray], owner: np.ndarray) -> bool:
+    """Whether a saved state's current lists name a dead pebble. The step relies on lists of live pebbles only
+    (a removal forces a rebuild in its own step); states saved by earlier builds may break that."""
+    cur = int(state["current"])
+    ncount, wcount = np.asarray(state["ncount"])[cur], np.asarray(state["wcount"])[cur]
+    live = np.asarray(state["alive"])[owner] != 0
+    nlist = np.asarray(state["nlist"])[cur]
+    slots = np.arange(nlist.shape[1])[None, :] < ncount[:, None]
+    return bool(np.any(~live & ((ncount > 0) | (wcount > 0))) or np.any(~live[nlist[slots]]))
 
 
 def _rotate(v: np.ndarray, angle: np.ndarray) -> np.ndarray:

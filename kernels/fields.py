@@ -82,12 +82,13 @@ def allocate(cfg: EngineConfig) -> dict[str, object]:
     # (F_x, F_y on the owner a (b gets the opposite), torque on a, torque on b, |F_n| for the peak contact
     # force, impact energy of a contact that began this step): one slot's six values in one cache line, so
     # the gather reads one line per contact where five fields made it read five
-    f["c_out"] = slot_field(float, p, nl, vector=C_OUT)
+    # (without peaks, EngineConfig.peaks=False, the first four only)
+    f["c_out"] = slot_field(float, p, nl, vector=C_OUT if cfg.peaks else C_FN)
     # this step's sum of each pebble's pair contacts, accumulated in the pair phase (F_x, F_y, torque, peak
     # |F_n|, peak impact energy) for the pebbles whose owners all run in the same lane, and which way the
     # gather reads each pebble (1: this sum, 0: the lists). Not state: the sums are cleared as the gather
-    # reads them, the modes are set at each rebuild and cleared by load_state
-    f["p_acc"] = ti.Vector.field(5, float, shape=p)
+    # reads them, the modes are set at each rebuild and cleared by load_state (without peaks: the first three)
+    f["p_acc"] = ti.Vector.field(5 if cfg.peaks else 3, float, shape=p)
     f["pmode"] = ti.field(ti.i32, shape=p)
     # this step's sum of each pebble's wall contacts (F_x, F_y, torque, peak |F_n|, peak impact energy)
     f["w_out"] = ti.Vector.field(5, float, shape=p)

@@ -27,8 +27,7 @@ class ForcesMixin:
         loops, and inside a parallel loop (the lanes stepper) the compiler cannot tell a store to c_force
         from a read of ppos, so it re-reads every field after every store (1.6x slower, measured)."""
         cur = self.current[None]
-        oa = self.owner[a]
-        live_a = self.alive[oa]
+        oa = self._owner(a)
         pa = self.ppos[a]
         rad_a = self.prad[a]
         va = self.pvel[a]
@@ -36,77 +35,116 @@ class ForcesMixin:
         mass_a = self.mass[oa]
         inertia_a = self.inertia[oa]
         mat_a = self.mat[oa]
-        arm_a = pa - self.x[oa]
+        arm_a = self._arm(pa, oa)
         here_a = False  # a's sum is accumulated here (see above)
-        acc = ti.Vector([0.0, 0.0, 0.0, 0.0, 0.0])  # F_x, F_y, torque, peak |F_n|, peak impact energy
+        acc = self._no_load()  # F_x, F_y, torque (and with peaks: peak |F_n|, peak impact energy)
         if ti.static(scatter):
             if self.pmode[a]:
                 here_a = True
                 acc = self.p_acc[a]
         for s in range(self.ncount[cur, a]):
             b = self.nlist[cur, a, s]
-            ob = self.owner[b]
+            ob = self._owner(b)
             f_ab = ti.Vector([0.0, 0.0])
             torque_a = 0.0
             torque_b = 0.0
             fn_abs = 0.0
             energy = 0.0
-            if live_a and self.alive[ob]:
-                pb = self.ppos[b]
-                rad_b = self.prad[b]
-                d = pa - pb
-                dist = d.norm()
-                overlap = rad_a + rad_b - dist
-                if overlap <= 0.0 or dist <= 0.0:
-                    self._store_history(self.h_ft, self.h_on, self.h_roll, self.h_dmax, a, s, 0, 0.0, 0.0, 0.0)
-                else:
-                    n = d / dist
-                    t = ti.Vector([-n[1], n[0]])
-                    ra = -(rad_a - 0.5 * overlap) * n
-                    rb = (rad_b - 0.5 * overlap) * n
-                    wb = self.wp[ob]
-                    v_rel = (va + laws.cross_w(wa, ra)) - (self.pvel[b] + laws.cross_w(wb, rb))
-                    v_n = v_rel.dot(n)
-                    v_t = v_rel.dot(t)
-                    mass_b = self.mass[ob]
-                    inertia_b = self.inertia[ob]
-                    m_eff = mass_a * mass_b / (mass_a + mass_b)
-                    i_eff = inertia_a * inertia_b / (inertia_a + inertia_b)
-                    r_eff = rad_a * rad_b / (rad_a + rad_b)
-                    roll_old = 0.0
-                    dmax_old = 0.0
-                    if ti.static(self.rolling == "spring"):
-                        roll_old = self.h_roll[cur, a, s]
-                    if ti.static(self.normal == "hysteretic"):
-                        dmax_old = self.h_dmax[cur, a, s]
-                    was_on = self.h_on[cur, a, s]
-                    f_n, f_t, m_roll, ft, roll, dmax = self._contact(
-                        mat_a, self.mat[ob], overlap, v_n, v_t, wa - wb, r_eff, m_eff,
-                        i_eff, self.h_ft[cur, a, s], roll_old, dmax_old, dt)
-                    if was_on == 0:
+            pb = self.ppos[b]
+            rad_b = self.prad[b]
+            d = pa - pb
+            dist = d.norm()
+            overlap = rad_a + rad_b - dist
+            if overlap <= 0.0 or dist <= 0.0:
+                self._store_history(self.h_ft, self.h_on, self.h_roll, self.h_dmax, a, s, 0, 0.0, 0.0, 0.0)
+            else:
+                n = d / dist
+                t = ti.Vector([-n[1], n[0]])
+                ra = -(rad_a - 0.5 * overlap) * n
+                rb = (rad_b - 0.5 * overlap) * n
+                wb = self.wp[ob]
+                v_rel = (va + laws.cross_w(wa, ra)) - (self.pvel[b] + laws.cross_w(wb, rb))
+                v_n = v_rel.dot(n)
+                v_t = v_rel.dot(t)
+                mass_b = self.mass[ob]
+                inertia_b = self.inertia[ob]
+                m_eff = mass_a * mass_b / (mass_a + mass_b)
+                i_eff = inertia_a * inertia_b / (inertia_a + inertia_b)
+                r_eff = rad_a * rad_b / (rad_a + rad_b)
+                roll_old = 0.0
+                dmax_old = 0.0
+                if ti.static(self.rolling == "spring"):
+                    roll_old = self.h_roll[cur, a, s]
+                if ti.static(self.normal == "hysteretic"):
+                    dmax_old = self.h_dmax[cur, a, s]
+                f_n, f_t, m_roll, ft, roll, dmax = self._contact(
+                    mat_a, self.mat[ob], overlap, v_n, v_t, wa - wb, r_eff, m_eff,
+                    i_eff, self.h_ft[cur, a, s], roll_old, dmax_old, dt)
+                if ti.static(self.peaks):
+                    if self.h_on[cur, a, s] == 0:
                         energy = 0.5 * m_eff * v_n * v_n
-                    self._store_history(self.h_ft, self.h_on, self.h_roll, self.h_dmax, a, s, 1, ft, roll, dmax)
-                    f_ab = f_n * n + f_t * t
                     fn_abs = ti.abs(f_n)
-                    torque_a = laws.cross2(arm_a + ra, f_ab) + m_roll
-                    torque_b = laws.cross2(pb - self.x[ob] + rb, -f_ab) - m_roll
+                self._store_history(self.h_ft, self.h_on, self.h_roll, self.h_dmax, a, s, 1, ft, roll, dmax)
+                f_ab = f_n * n + f_t * t
+                torque_a = laws.cross2(self._lever(arm_a, ra), f_ab) + m_roll
+                torque_b = laws.cross2(self._lever(self._arm(pb, ob), rb), -f_ab) - m_roll
             via_slot = True
             if ti.static(scatter):
                 via_slot = not here_a
                 if self.pmode[b]:  # the same operations as the gather's reverse-list walk, in the same order
-                    old = self.p_acc[b]
-                    self.p_acc[b] = ti.Vector([old[0] - f_ab[0], old[1] - f_ab[1], old[2] + torque_b,
-                                               laws.larger(old[3], fn_abs), laws.larger(old[4], energy)])
+                    self.p_acc[b] = self._add_load(self.p_acc[b], -f_ab, torque_b, fn_abs, energy)
                 else:
                     via_slot = True
                 if here_a:
-                    acc = ti.Vector([acc[0] + f_ab[0], acc[1] + f_ab[1], acc[2] + torque_a,
-                                     laws.larger(acc[3], fn_abs), laws.larger(acc[4], energy)])
+                    acc = self._add_load(acc, f_ab, torque_a, fn_abs, energy)
             if via_slot:
-                self.c_out[a, s] = ti.Vector([f_ab[0], f_ab[1], torque_a, torque_b, fn_abs, energy])
+                if ti.static(self.peaks):
+                    self.c_out[a, s] = ti.Vector([f_ab[0], f_ab[1], torque_a, torque_b, fn_abs, energy])
+                else:
+                    self.c_out[a, s] = ti.Vector([f_ab[0], f_ab[1], torque_a, torque_b])
         if ti.static(scatter):
             if here_a:
                 self.p_acc[a] = acc
+
+    @ti.func
+    def _owner(self, q):
+        """The particle of pebble q (itself without clumps: EngineConfig.clumps=False)."""
+        o = q
+        if ti.static(self.clumps):
+            o = self.owner[q]
+        return o
+
+    @ti.func
+    def _arm(self, p, o):
+        """A pebble at p relative to its particle o: exactly zero for a disk at its centre, so without clumps
+        the zero is a constant, not two loads and a subtraction (see ``_lever``)."""
+        arm = ti.Vector([0.0, 0.0])
+        if ti.static(self.clumps):
+            arm = p - self.x[o]
+        return arm
+
+    @ti.func
+    def _lever(self, arm, r):
+        """Lever arm of a contact point r from its pebble whose own arm is ``arm``; without clumps the arm is
+        zero and adds nothing (0.0 + r is r, up to the sign of a zero)."""
+        lever = r
+        if ti.static(self.clumps):
+            lever = arm + r
+        return lever
+
+    @ti.func
+    def _no_load(self):
+        """An empty pair-contact sum: F_x, F_y, torque, and with peaks the peak |F_n| and impact energy."""
+        return ti.Vector.zero(float, ti.static(5 if self.peaks else 3))
+
+    @ti.func
+    def _add_load(self, acc, f, torque, fn_abs, energy):
+        """One contact added to a pebble's pair-contact sum (the gather's operations, in its order)."""
+        if ti.static(self.peaks):
+            return ti.Vector([acc[0] + f[0], acc[1] + f[1], acc[2] + torque, laws.larger(acc[3], fn_abs),
+                              laws.larger(acc[4], energy)])
+        else:
+            return ti.Vector([acc[0] + f[0], acc[1] + f[1], acc[2] + torque])
 
     @ti.func
     def _pebble_walls(self, q, dt):
@@ -118,10 +156,9 @@ class ForcesMixin:
         joint rule, the law, the per-slot stores) cost every pebble, walls or not: 92 of the gather's 298
         instructions per particle-step on a bed where 2 % of the particles have wall candidates (callgrind).
         Split out, a step runs 629 instead of 695 instructions per particle-step (see docs/performance.md)."""
-        o = self.owner[q]
-        if self.alive[o]:
-            wf, wt, wmax, wemax = self._wall_forces(q, o, self.ppos[q] - self.x[o], dt)
-            self.w_out[q] = ti.Vector([wf[0], wf[1], wt, wmax, wemax])
+        o = self._owner(q)
+        wf, wt, wmax, wemax = self._wall_forces(q, o, self._arm(self.ppos[q], o), dt)
+        self.w_out[q] = ti.Vector([wf[0], wf[1], wt, wmax, wemax])
 
     @ti.func
     def _pebble_load(self, q, scatter: ti.template()):
@@ -139,11 +176,12 @@ class ForcesMixin:
             if self.pmode[q]:
                 lists = False
                 acc = self.p_acc[q]
-                self.p_acc[q] = ti.Vector([0.0, 0.0, 0.0, 0.0, 0.0])  # the next step's sum starts here
+                self.p_acc[q] = self._no_load()  # the next step's sum starts here
                 force = ti.Vector([acc[0], acc[1]])
                 torque = acc[2]
-                fmax = acc[3]
-                emax = acc[4]
+                if ti.static(self.peaks):
+                    fmax = acc[3]
+                    emax = acc[4]
         if lists:
             for r in range(self.rcount[q]):
                 code = self.rlist[q, r]
@@ -152,14 +190,16 @@ class ForcesMixin:
                 out = self.c_out[a, s]
                 force -= ti.Vector([out[C_FX], out[C_FY]])
                 torque += out[C_TB]
-                fmax = laws.larger(fmax, out[C_FN])
-                emax = laws.larger(emax, out[C_EN])
+                if ti.static(self.peaks):
+                    fmax = laws.larger(fmax, out[C_FN])
+                    emax = laws.larger(emax, out[C_EN])
             for s in range(self.ncount[cur, q]):
                 out = self.c_out[q, s]
                 force += ti.Vector([out[C_FX], out[C_FY]])
                 torque += out[C_TA]
-                fmax = laws.larger(fmax, out[C_FN])
-                emax = laws.larger(emax, out[C_EN])
+                if ti.static(self.peaks):
+                    fmax = laws.larger(fmax, out[C_FN])
+                    emax = laws.larger(emax, out[C_EN])
         wf = ti.Vector([0.0, 0.0])
         wt = 0.0
         wmax = 0.0
@@ -245,13 +285,12 @@ class ForcesMixin:
         cur = self.current[None]
         for j in range(self.chunk_first[c], self.chunk_first[c + 1]):  # its pebbles with wall candidates
             q = self.wall_ids[j]
-            if self.alive[self.owner[q]]:
-                for s in range(self.wcount[cur, q]):
-                    if self.hw_on[cur, q, s]:
-                        k = self.wlist[cur, q, s]
-                        b = self.pbody[k]
-                        self.acc_impulse[c, b] = self.acc_impulse[c, b] + dt * self.wl_force[q, s]
-                        self.acc_angular_impulse[c, b] = self.acc_angular_impulse[c, b] + dt * self.wl_torque[q, s]
-                        self.acc_work[c, b] = self.acc_work[c, b] + dt * self.wl_power[q, s]
-                        self.acc_wear[c, k] = self.acc_wear[c, k] + self.wl_wear[q, s]
-                        self.acc_impact[c, k] = self.acc_impact[c, k] + self.wl_impact[q, s]
+            for s in range(self.wcount[cur, q]):
+                if self.hw_on[cur, q, s]:
+                    k = self.wlist[cur, q, s]
+                    b = self.pbody[k]
+                    self.acc_impulse[c, b] = self.acc_impulse[c, b] + dt * self.wl_force[q, s]
+                    self.acc_angular_impulse[c, b] = self.acc_angular_impulse[c, b] + dt * self.wl_torque[q, s]
+                    self.acc_work[c, b] = self.acc_work[c, b] + dt * self.wl_power[q, s]
+                    self.acc_wear[c, k] = self.acc_wear[c, k] + self.wl_wear[q, s]
+                    self.acc_impact[c, k] = self.acc_impact[c, k] + self.wl_impact[q, s]

@@ -80,6 +80,13 @@ class Scene:
         return int(self.pebble_radius.shape[0])
 
     @property
+    def disks_only(self) -> bool:
+        """Every particle is one disk at its centre (what an EngineConfig(clumps=False) engine runs)."""
+        return bool(self.n_pebbles == self.n_particles
+                    and np.array_equal(self.pebble_owner, np.arange(self.n_particles))
+                    and not np.any(self.pebble_offset != 0.0))
+
+    @property
     def n_primitives(self) -> int:
         return int(self.prim_kind.shape[0])
 

@@ -37,6 +37,8 @@ def _span(n, lane, lanes):
 class StepperMixin:
     normal: str
     rolling: str
+    clumps: bool  # EngineConfig.clumps and .peaks: compiled-in switches, like the laws
+    peaks: bool
 
     # ------------------------------------------------------------------ body kinematics
     @ti.func
@@ -256,16 +258,25 @@ class StepperMixin:
             if not (dom[0] <= p[0] <= dom[2] and dom[1] <= p[1] <= dom[3]):
                 self.alive[i] = 0
                 ti.atomic_add(self.removed[None], 1)
-            c, s = 1.0, 0.0
-            q0 = self.first_pebble[i]
-            if self.n_pebble[i] > 1 or self.offset[q0][0] != 0.0 or self.offset[q0][1] != 0.0:
-                c, s = ti.cos(theta), ti.sin(theta)  # a clump (a disk needs no pose)
-            for q in range(q0, q0 + self.n_pebble[i]):
-                arm = laws.rotate(self.offset[q], c, s)
-                pq = p + arm
-                self.ppos[q] = pq
-                self.pvel[q] = vp + laws.cross_w(wp, arm)
-                if (pq - self.pbuild[q]).norm_sqr() > limit2:
+                # rebuilt before this step's forces, so no list ever holds a dead pebble (Engine.activate
+                # requests a rebuild too): the pair, wall and load loops test no alive flag
+                self.rebuild[None] = 1
+            if ti.static(self.clumps):
+                c, s = 1.0, 0.0
+                q0 = self.first_pebble[i]
+                if self.n_pebble[i] > 1 or self.offset[q0][0] != 0.0 or self.offset[q0][1] != 0.0:
+                    c, s = ti.cos(theta), ti.sin(theta)  # a clump (a disk needs no pose)
+                for q in range(q0, q0 + self.n_pebble[i]):
+                    arm = laws.rotate(self.offset[q], c, s)
+                    pq = p + arm
+                    self.ppos[q] = pq
+                    self.pvel[q] = vp + laws.cross_w(wp, arm)
+                    if (pq - self.pbuild[q]).norm_sqr() > limit2:
+                        self.rebuild[None] = 1
+            else:  # pebble i is disk i at its centre: the rotation of a zero offset is zero
+                self.ppos[i] = p
+                self.pvel[i] = vp
+                if (p - self.pbuild[i]).norm_sqr() > limit2:
                     self.rebuild[None] = 1
 
     @ti.func
@@ -295,16 +306,24 @@ class StepperMixin:
             tq = 0.0
             peak = 0.0
             energy = 0.0
-            for q in range(self.first_pebble[i], self.first_pebble[i] + self.n_pebble[i]):
-                pf, pt, pmax, pe = self._pebble_load(q, scatter)
+            if ti.static(self.clumps):
+                for q in range(self.first_pebble[i], self.first_pebble[i] + self.n_pebble[i]):
+                    pf, pt, pmax, pe = self._pebble_load(q, scatter)
+                    f += pf
+                    tq += pt
+                    peak = laws.larger(peak, pmax)
+                    energy = laws.larger(energy, pe)
+            else:  # particle i is pebble i
+                pf, pt, pmax, pe = self._pebble_load(i, scatter)
                 f += pf
                 tq += pt
                 peak = laws.larger(peak, pmax)
                 energy = laws.larger(energy, pe)
             self.force[i] = f
             self.torque[i] = tq
-            self.peak_force[i] = laws.larger(self.peak_force[i], peak)
-            self.peak_energy[i] = laws.larger(self.peak_energy[i], energy)
+            if ti.static(self.peaks):
+                self.peak_force[i] = laws.larger(self.peak_force[i], peak)
+                self.peak_energy[i] = laws.larger(self.peak_energy[i], energy)
             self.v[i] = self.v[i] + 0.5 * dt * f * self.inv_mass[i]  # (no `+=`: see _drift_particle)
             self.w[i] = self.w[i] + 0.5 * dt * tq * self.inv_inertia[i]
 
@@ -319,7 +338,7 @@ class StepperMixin:
         for q in range(lo, hi):
             self.cell_of[q] = -1
             self.rcount[q] = 0
-            if self.alive[self.owner[q]]:
+            if self.alive[self._owner(q)]:
                 cell = self._cell_index(self.ppos[q])
                 self.cell_of[q] = cell
                 ti.atomic_add(self.cell_count[cell], 1)
@@ -369,7 +388,7 @@ class StepperMixin:
             # q's contacts are summed in the pair phase (see ForcesMixin._pair_contact) if all its owners
             # run in this lane: the lowest-id one (the reverse list's first) is in this lane's share
             self.pmode[q] = 0
-            self.p_acc[q] = ti.Vector([0.0, 0.0, 0.0, 0.0, 0.0])
+            self.p_acc[q] = self._no_load()
             if ti.static(scatter):
                 if self.rcount[q] == 0 or ti.raw_div(self.rlist[q, 0], self.nlist.shape[2]) >= lo:
                     self.pmode[q] = 1
@@ -450,7 +469,7 @@ class StepperMixin:
                     c = iy * self.grid_nx[None] + ix
                     for k in range(self.cell_start[c], self.cell_start[c] + self.cell_count[c]):
                         j = self.sorted_ids[k]
-                        if j > q and self.owner[j] != self.owner[q] and \
+                        if j > q and self._owner(j) != self._owner(q) and \
                                 (self.ppos[j] - self.ppos[q]).norm() < reach + self.prad[j]:
                             if n < cap:
                                 # insertion keeps the list sorted by id: summation order is thread-independent
@@ -487,6 +506,11 @@ class StepperMixin:
         if ti.static(self.normal == "hysteretic"):
             dmax[new, q, slot] = dmax[old, q, old_slot] if found else 0.0
 
+    def _keeps_flag(self, on) -> bool:
+        """Whether a step stores the touching flags ``on``: a pair contact's flag only serves its impact
+        energy (EngineConfig.peaks); a wall contact's also selects the body loads."""
+        return self.peaks or on is not self.h_on
+
     @ti.func
     def _store_history(self, ft: ti.template(), on: ti.template(), roll: ti.template(), dmax: ti.template(),
                        q, slot, touching, ft_new, roll_new, dmax_new):
@@ -494,7 +518,8 @@ class StepperMixin:
         zeros); the particle and the wall contacts keep the same four history fields."""
         cur = self.current[None]
         ft[cur, q, slot] = ft_new
-        on[cur, q, slot] = touching
+        if ti.static(self._keeps_flag(on)):
+            on[cur, q, slot] = touching
         if ti.static(self.rolling == "spring"):
             roll[cur, q, slot] = roll_new
         if ti.static(self.normal == "hysteretic"):

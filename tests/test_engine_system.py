@@ -161,6 +161,27 @@ def test_particles_leaving_domain_are_counted_and_release_line_records():
     assert eng.counters()["removed"] == 2 and eng.counters()["alive"] == 0
 
 
+def test_a_disk_that_leaves_the_domain_pushes_nothing_afterwards():
+    """Disk 1 leaves the domain while it still overlaps disk 0: from that step on disk 0 must feel nothing
+    (the removal rebuilds the lists in its own step; the contact loops test no alive flag)."""
+    scene = disk_scene([[0.0, 0.0], [0.0098, 0.0]], 0.005, material(), velocities=[[0.0, 0.0], [2.0, 0.0]],
+                       **world(domain=(-0.1, -0.1, 0.0099, 0.1)))
+    eng = engine("linear", "spring")
+    eng.load(scene)
+    for _ in range(400):
+        eng.step(5)
+        st = eng.state()
+        if not st["alive"][1]:
+            break
+    assert not st["alive"][1] and eng.counters()["removed"] == 1
+    gap = np.linalg.norm(st["position"][1] - st["position"][0])
+    assert gap < 0.01  # still overlapping where it left
+    v0 = st["velocity"][0].copy()
+    assert v0[0] != 0.0  # it felt the contact while both were in (pulled, here: the dashpot of a fast parting)
+    eng.step(200)
+    assert np.array_equal(eng.state()["velocity"][0], v0)
+
+
 def test_a_seed_bouncing_across_the_release_line_is_released_once():
     # the floor lies just below the line, so the lively disk crosses it downwards on every bounce
     el = dict(restitution=0.9, friction=0.0)
@@ -238,6 +259,36 @@ def test_rewinding_to_a_checkpoint_on_two_lanes_is_bit_identical():
     again = eng.save_state()
     for name in ref:
         assert np.array_equal(ref[name], again[name]), name
+
+
+def test_an_engine_for_disks_without_peaks_gives_the_same_bits():
+    """EngineConfig(clumps=False, peaks=False) compiles the pebble poses, lever arms and damage peaks out:
+    every other state field and the body loads must match the general engine bit for bit (here on two lanes
+    against the serial stepper, shuffled ids so contacts also go through the slots), and the peaks stay 0."""
+    rng = np.random.default_rng(5)
+    pos, rad, vel = hex_gas(12, 0.0098, 0.005, rng, 0.5)
+    order = rng.permutation(len(rad))
+    scene = disk_scene(pos[order], rad[order], material(friction=0.5), velocities=vel[order],
+                       segments=[(-0.1, -0.08, 0.1, -0.08)], arcs=[(0.0, -0.05, 0.01, 0.0, math.pi)],
+                       wall_material=wall(friction=0.5), **world(gravity=(0.0, -9.81)))
+    full = engine("linear", "spring")
+    lean = engine("linear", "spring", lanes=min(2, thread_count()), clumps=False, peaks=False)
+    states = []
+    for eng in (full, lean):
+        eng.load(scene)
+        eng.step(600)
+        states.append(eng.save_state())
+    ref, got = states
+    assert ref["peak_force"].max() > 0 and ref["peak_energy"].max() > 0
+    assert not got["peak_force"].any() and not got["peak_energy"].any()
+    assert np.abs(ref["acc_impulse"]).max() > 0
+    for name in ref:
+        if name not in ("peak_force", "peak_energy", "h_on"):  # h_on: a pair's flag only serves the peaks
+            assert np.array_equal(ref[name], got[name]), name
+    clump = disk_scene(pos[:4], rad[:4], material(), **world())
+    clump.pebble_offset[2] = (0.001, 0.0)  # one disk off its particle's centre
+    with pytest.raises(ValueError, match="clumps=True"):
+        lean.load(clump)
 
 
 def test_new_scene_compiles_nothing():

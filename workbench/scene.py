@@ -291,5 +291,6 @@ def engine_config(design: Design, scene: Scene) -> EngineConfig:
         primitives=_pow2(scene.n_primitives, 256), bodies=16, materials=8,
         neighbors=int(cap.contacts_per_particle), wall_neighbors=int(cap.wall_contacts_per_particle),
         normal=design.run.contact.normal, rolling=design.run.contact.rolling,
+        clumps=not scene.disks_only,  # seeds that are single disks: no pebble poses, no lever arms
         **dict(zip(("serial", "lanes"), choose_stepper(design.run.arch, n, design.run.threads, design.run.stepper))),
     )
