@@ -75,6 +75,8 @@ class Engine(StepperMixin, ForcesMixin):
         self.rolling = self.config.rolling
         self.clumps = self.config.clumps
         self.peaks = self.config.peaks
+        # a disk engine's pebble poses are its particles' (ForcesMixin._pos): ppos and pvel are not its state
+        self.state_fields = tuple(name for name in STATE_FIELDS if self.clumps or name not in ("ppos", "pvel"))
         self.fields = allocate(self.config)
         for name, value in self.fields.items():
             setattr(self, name, value)
@@ -364,14 +366,14 @@ class Engine(StepperMixin, ForcesMixin):
 
     # ------------------------------------------------------------------ checkpoints
     def save_state(self) -> dict[str, np.ndarray]:
-        out = {name: self.fields[name].to_numpy() for name in STATE_FIELDS}
+        out = {name: self.fields[name].to_numpy() for name in self.state_fields}
         out["step_count"] = np.array(self.step_count)
         out["dt"] = np.array(self.dt)
         return out
 
     def load_state(self, state: dict[str, np.ndarray]) -> None:
         """Restore a save_state() dict onto an engine that has loaded the same scene."""
-        for name in STATE_FIELDS:
+        for name in self.state_fields:
             self.fields[name].from_numpy(np.asarray(state[name]))
         self.pmode.fill(0)  # every pebble's contacts through the lists until the next rebuild sets the modes
         if _lists_hold_dead_pebbles(state, self.owner.to_numpy()):

@@ -9,7 +9,7 @@ from kernels.fields import C_EN, C_FN, C_FX, C_FY, C_TA, C_TB
 @ti.data_oriented
 class ForcesMixin:
     @ti.func
-    def _pair_contact(self, a, dt, scatter: ti.template()):
+    def _pair_contact(self, a, dt, gravity, scatter: ti.template()):
         """The pair contacts that pebble a owns (its half list: partners of higher id), each once.
 
         Each contact's result reaches the pebbles' sums in the gather's order (lower-id owners first, in
@@ -20,7 +20,9 @@ class ForcesMixin:
           sum (and clears it for the next step);
         - *through the slot* ``c_out[a, s]``, which the gather reads back from the lists: a pebble with an
           owner in another lane (which runs at the same time), and every pebble in the parallel stepper.
-        Accumulating here spares the gather the reverse-list walk and the slot reads.
+        Accumulating here spares the gather the reverse-list walk and the slot reads. In an engine for disks
+        (``StepperMixin._fused``) a's sum is then complete at the end of its turn, its walls having run
+        before the pair loop, so its gather and second half kick follow at once, from the sum in registers.
 
         Everything of pebble a and its particle is read once into locals before the slot loop, and each
         slot's results are stored once: Taichi caches loop-invariant field reads itself only in serial
@@ -28,9 +30,9 @@ class ForcesMixin:
         from a read of ppos, so it re-reads every field after every store (1.6x slower, measured)."""
         cur = self.current[None]
         oa = self._owner(a)
-        pa = self.ppos[a]
+        pa = self._pos(a)
         rad_a = self.prad[a]
-        va = self.pvel[a]
+        va = self._vel(a)
         wa = self.wp[oa]
         mass_a = self.mass[oa]
         inertia_a = self.inertia[oa]
@@ -50,7 +52,7 @@ class ForcesMixin:
             torque_b = 0.0
             fn_abs = 0.0
             energy = 0.0
-            pb = self.ppos[b]
+            pb = self._pos(b)
             rad_b = self.prad[b]
             d = pa - pb
             dist = d.norm()
@@ -60,12 +62,15 @@ class ForcesMixin:
             else:
                 n = d / dist
                 t = ti.Vector([-n[1], n[0]])
-                ra = -(rad_a - 0.5 * overlap) * n
-                rb = (rad_b - 0.5 * overlap) * n
+                # the contact point lies h_a from a's centre along -n and h_b from b's along +n, so a spin
+                # moves it along t only: v_n is the centres' relative velocity along n, v_t gains
+                # -(h_a w_a + h_b w_b), and only the tangential force turns a pebble, by -h f_t (n x t = 1)
+                h_a = rad_a - 0.5 * overlap
+                h_b = rad_b - 0.5 * overlap
                 wb = self.wp[ob]
-                v_rel = (va + laws.cross_w(wa, ra)) - (self.pvel[b] + laws.cross_w(wb, rb))
-                v_n = v_rel.dot(n)
-                v_t = v_rel.dot(t)
+                dv = va - self._vel(b)
+                v_n = dv.dot(n)
+                v_t = dv.dot(t) - (h_a * wa + h_b * wb)
                 mass_b = self.mass[ob]
                 inertia_b = self.inertia[ob]
                 m_eff = mass_a * mass_b / (mass_a + mass_b)
@@ -86,8 +91,8 @@ class ForcesMixin:
                     fn_abs = ti.abs(f_n)
                 self._store_history(self.h_ft, self.h_on, self.h_roll, self.h_dmax, a, s, 1, ft, roll, dmax)
                 f_ab = f_n * n + f_t * t
-                torque_a = laws.cross2(self._lever(arm_a, ra), f_ab) + m_roll
-                torque_b = laws.cross2(self._lever(self._arm(pb, ob), rb), -f_ab) - m_roll
+                torque_a = self._arm_torque(arm_a, f_ab, -h_a * f_t) + m_roll
+                torque_b = self._arm_torque(self._arm(pb, ob), -f_ab, -h_b * f_t) - m_roll
             via_slot = True
             if ti.static(scatter):
                 via_slot = not here_a
@@ -104,7 +109,35 @@ class ForcesMixin:
                     self.c_out[a, s] = ti.Vector([f_ab[0], f_ab[1], torque_a, torque_b])
         if ti.static(scatter):
             if here_a:
-                self.p_acc[a] = acc
+                if ti.static(self._fused(scatter)):  # a's sum is complete: gather disk a now (its walls ran)
+                    self.p_acc[a] = self._no_load()  # the next step's sum starts here
+                    if self.alive[a]:
+                        f_sum, t_sum, fmax_sum, emax_sum = self._sum_load(acc)
+                        pf, pt, pmax, pe = self._with_walls(a, f_sum, t_sum, fmax_sum, emax_sum)
+                        self._kick_disk(a, mass_a, gravity, pf, pt, pmax, pe, dt)
+                else:
+                    self.p_acc[a] = acc
+
+    @ti.func
+    def _pos(self, q):
+        """Pebble q's position: its pose (``ppos``, set by the drift), or without clumps its particle's centre,
+        which is the same number, so a disk engine neither stores nor reads a copy."""
+        p = ti.Vector([0.0, 0.0])
+        if ti.static(self.clumps):
+            p = self.ppos[q]
+        else:
+            p = self.x[q]
+        return p
+
+    @ti.func
+    def _vel(self, q):
+        """Pebble q's predicted velocity (``pvel``), or without clumps its particle's (``vp``): see ``_pos``."""
+        v = ti.Vector([0.0, 0.0])
+        if ti.static(self.clumps):
+            v = self.pvel[q]
+        else:
+            v = self.vp[q]
+        return v
 
     @ti.func
     def _owner(self, q):
@@ -117,20 +150,21 @@ class ForcesMixin:
     @ti.func
     def _arm(self, p, o):
         """A pebble at p relative to its particle o: exactly zero for a disk at its centre, so without clumps
-        the zero is a constant, not two loads and a subtraction (see ``_lever``)."""
+        the zero is a constant, not two loads and a subtraction (see ``_arm_torque``)."""
         arm = ti.Vector([0.0, 0.0])
         if ti.static(self.clumps):
             arm = p - self.x[o]
         return arm
 
     @ti.func
-    def _lever(self, arm, r):
-        """Lever arm of a contact point r from its pebble whose own arm is ``arm``; without clumps the arm is
-        zero and adds nothing (0.0 + r is r, up to the sign of a zero)."""
-        lever = r
+    def _arm_torque(self, arm, f, own):
+        """Torque on a particle of a contact force f on its pebble with arm ``arm``, ``own`` being the torque
+        about the pebble's centre: without clumps the arm is zero and adds nothing (0.0 + own is own, up to
+        the sign of a zero)."""
+        torque = own
         if ti.static(self.clumps):
-            lever = arm + r
-        return lever
+            torque = laws.cross2(arm, f) + own
+        return torque
 
     @ti.func
     def _no_load(self):
@@ -157,7 +191,7 @@ class ForcesMixin:
         instructions per particle-step on a bed where 2 % of the particles have wall candidates (callgrind).
         Split out, a step runs 629 instead of 695 instructions per particle-step (see docs/performance.md)."""
         o = self._owner(q)
-        wf, wt, wmax, wemax = self._wall_forces(q, o, self._arm(self.ppos[q], o), dt)
+        wf, wt, wmax, wemax = self._wall_forces(q, o, self._arm(self._pos(q), o), dt)
         self.w_out[q] = ti.Vector([wf[0], wf[1], wt, wmax, wemax])
 
     @ti.func
@@ -177,11 +211,7 @@ class ForcesMixin:
                 lists = False
                 acc = self.p_acc[q]
                 self.p_acc[q] = self._no_load()  # the next step's sum starts here
-                force = ti.Vector([acc[0], acc[1]])
-                torque = acc[2]
-                if ti.static(self.peaks):
-                    fmax = acc[3]
-                    emax = acc[4]
+                force, torque, fmax, emax = self._sum_load(acc)
         if lists:
             for r in range(self.rcount[q]):
                 code = self.rlist[q, r]
@@ -200,6 +230,22 @@ class ForcesMixin:
                 if ti.static(self.peaks):
                     fmax = laws.larger(fmax, out[C_FN])
                     emax = laws.larger(emax, out[C_EN])
+        return self._with_walls(q, force, torque, fmax, emax)
+
+    @ti.func
+    def _sum_load(self, acc):
+        """A pair-contact sum (``_no_load``) as force, torque, peak |F_n| and peak impact energy."""
+        fmax = 0.0
+        emax = 0.0
+        if ti.static(self.peaks):
+            fmax = acc[3]
+            emax = acc[4]
+        return ti.Vector([acc[0], acc[1]]), acc[2], fmax, emax
+
+    @ti.func
+    def _with_walls(self, q, force, torque, fmax, emax):
+        """Pebble q's pair-contact load (force, torque, peak |F_n|, peak impact energy) with its walls added."""
+        cur = self.current[None]
         wf = ti.Vector([0.0, 0.0])
         wt = 0.0
         wmax = 0.0
@@ -219,7 +265,7 @@ class ForcesMixin:
         torque = 0.0
         fmax = 0.0
         emax = 0.0
-        p = self.ppos[q]
+        p = self._pos(q)
         rad = self.prad[q]
         for s in range(self.wcount[cur, q]):
             k = self.wlist[cur, q, s]
@@ -248,7 +294,7 @@ class ForcesMixin:
             r_p = -(rad - 0.5 * overlap) * n
             contact = p + r_p
             v_wall = self.bvel[b] + laws.cross_w(self.bomega[b], contact - self.bcenter[b])
-            v_rel = self.pvel[q] + laws.cross_w(self.wp[o], r_p) - v_wall
+            v_rel = self._vel(q) + laws.cross_w(self.wp[o], r_p) - v_wall
             v_n = v_rel.dot(n)
             v_t = v_rel.dot(t)
             roll_old = 0.0

@@ -19,9 +19,15 @@ def larger(a, b):
 
 
 @ti.func
-def normal_linear(overlap, v_n, stiffness, damping_ratio, m_eff):
-    """Linear visco-elastic: F_n = k_n delta - c_n v_n, c_n = 2 zeta sqrt(m* k_n) (zeta from restitution)."""
-    return stiffness * overlap - 2.0 * damping_ratio * ti.sqrt(m_eff * stiffness) * v_n
+def dashpot(damping_ratio, m_eff, stiffness):
+    """Viscous coefficient c = 2 zeta sqrt(m* k) of a spring k with damping ratio zeta (from restitution)."""
+    return 2.0 * damping_ratio * ti.sqrt(m_eff * stiffness)
+
+
+@ti.func
+def normal_linear(overlap, v_n, stiffness, damping):
+    """Linear visco-elastic: F_n = k_n delta - c_n v_n (c_n from ``dashpot``)."""
+    return stiffness * overlap - damping * v_n
 
 
 @ti.func

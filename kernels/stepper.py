@@ -95,10 +95,10 @@ class StepperMixin:
         c_t = 0.0
         dmax = dmax_old
         if ti.static(self.normal == "linear"):
-            zeta = self.pair[ma, mb, C_DAMP]
-            f_n = laws.normal_linear(overlap, v_n, k_n, zeta, m_eff)
+            c_n = laws.dashpot(self.pair[ma, mb, C_DAMP], m_eff, k_n)
+            f_n = laws.normal_linear(overlap, v_n, k_n, c_n)
             k_t = self.pair[ma, mb, C_KT] * k_n
-            c_t = self.pair[ma, mb, C_CT] * 2.0 * zeta * ti.sqrt(m_eff * k_n)
+            c_t = self.pair[ma, mb, C_CT] * c_n
         elif ti.static(self.normal == "hertz"):
             factor = self.pair[ma, mb, C_DAMP]
             s_n = 0.0
@@ -193,7 +193,7 @@ class StepperMixin:
         if self.rebuild[None]:  # 3. neighbour lists when needed (every lane reads the flag after the drift)
             self._rebuild_lists(lane, lanes, sync, True)
         self._forces(dt, lane, lanes, sync, True)
-        self._sync(lanes, sync)  # the next drift changes `alive`, which this step's load chunks read
+        self._sync(lanes, sync)  # every lane ends the step before any lane starts the next
 
     @ti.func
     def _drift(self, t_new, dt, step, lane, lanes, sync: ti.template()):
@@ -209,14 +209,19 @@ class StepperMixin:
             self._pose_bodies(t_new)
         # 2. first half kick and drift, pebble poses
         lo, hi = _span(self.n_particles[None], lane, lanes)
+        # the scene's constants read once, not per particle: a store to any field may alias them for the
+        # compiler, so inside the loop it would load them again for every particle
+        release = self.release[None]
+        has_release = self.has_release[None]
+        domain = self.domain[None]
         for i in range(lo, hi):
-            self._drift_particle(i, dt, step, limit2)
+            self._drift_particle(i, dt, step, limit2, release, has_release, domain)
         self._sync(lanes, sync)
         if lane == 0:
             self.travel[None] = travel
 
     @ti.func
-    def _drift_particle(self, i, dt, step, limit2):
+    def _drift_particle(self, i, dt, step, limit2, rl, has_release, dom):
         """Kick-drift of particle i and its pebble poses; leaving the domain removes it, crossing the release
         line records it; a pebble beyond the skin limit requests a rebuild (every writer stores the same 1)."""
         if self.alive[i]:
@@ -242,19 +247,17 @@ class StepperMixin:
             wp = w + 0.5 * dt * tq * inv_i
             self.vp[i] = vp
             self.wp[i] = wp
-            rl = self.release[None]
             # a seed is released once, at its first downward crossing (one bouncing on the line is
-            # not a second seed)
-            if self.has_release[None] and self.released[i] == 0 and y_old > rl[0] >= p[1] \
-                    and rl[1] <= p[0] <= rl[2]:
-                self.released[i] = 1
-                e = ti.atomic_add(self.n_events[None], 1)
-                if e < self.ev_step.shape[0]:
-                    self.ev_step[e] = step
-                    self.ev_id[e] = i
-                    self.ev_pos[e] = p
-                    self.ev_vel[e] = v
-            dom = self.domain[None]
+            # not a second seed); `and` does not short-circuit in Taichi, hence the nesting
+            if has_release:
+                if self.released[i] == 0 and y_old > rl[0] >= p[1] and rl[1] <= p[0] <= rl[2]:
+                    self.released[i] = 1
+                    e = ti.atomic_add(self.n_events[None], 1)
+                    if e < self.ev_step.shape[0]:
+                        self.ev_step[e] = step
+                        self.ev_id[e] = i
+                        self.ev_pos[e] = p
+                        self.ev_vel[e] = v
             if not (dom[0] <= p[0] <= dom[2] and dom[1] <= p[1] <= dom[3]):
                 self.alive[i] = 0
                 ti.atomic_add(self.removed[None], 1)
@@ -273,59 +276,100 @@ class StepperMixin:
                     self.pvel[q] = vp + laws.cross_w(wp, arm)
                     if (pq - self.pbuild[q]).norm_sqr() > limit2:
                         self.rebuild[None] = 1
-            else:  # pebble i is disk i at its centre: the rotation of a zero offset is zero
-                self.ppos[i] = p
-                self.pvel[i] = vp
+            else:  # pebble i is disk i at its centre: x and vp are its pose (see ForcesMixin._pos)
                 if (p - self.pbuild[i]).norm_sqr() > limit2:
                     self.rebuild[None] = 1
+
+    def _fused(self, scatter) -> bool:
+        """Whether the pair phase gathers a particle itself as soon as its sum is complete (a disk whose sum
+        it accumulates: see ForcesMixin._pair_contact): the single-launch steppers of an engine for disks."""
+        return scatter and not self.clumps
 
     @ti.func
     def _forces(self, dt, lane, lanes, sync: ti.template(), scatter: ti.template()):
         # 4. each owned pair contact once and each pebble's walls, then per particle: gather them, second
         #    half kick
         lo, hi = _span(self.n_pebbles[None], lane, lanes)
-        for a in range(lo, hi):
-            self._pair_contact(a, dt, scatter)
-        lo_w, hi_w = _span(self.n_wall_ids[None], lane, lanes)
-        for k in range(lo_w, hi_w):
-            self._pebble_walls(self.wall_ids[k], dt)
+        gravity = self.gravity[None]  # once, not per particle (see _drift)
+        if ti.static(self._fused(scatter)):
+            # the walls of the lane's own pebbles first: the pair loop then finishes each disk whose sum it
+            # accumulates on its turn (its lower-id owners ran before it, in this lane)
+            for k in range(self._first_wall_id(lo), self._first_wall_id(hi)):
+                self._pebble_walls(self.wall_ids[k], dt)
+            for a in range(lo, hi):
+                self._pair_contact(a, dt, gravity, scatter)
+        else:
+            for a in range(lo, hi):
+                self._pair_contact(a, dt, gravity, scatter)
+            lo_w, hi_w = _span(self.n_wall_ids[None], lane, lanes)
+            for k in range(lo_w, hi_w):
+                self._pebble_walls(self.wall_ids[k], dt)
         self._sync(lanes, sync)
         lo_i, hi_i = _span(self.n_particles[None], lane, lanes)
         for i in range(lo_i, hi_i):
-            self._gather_particle(i, dt, scatter)
-        self._sync(lanes, sync)
-        # 5. body loads and wear, reduced per fixed chunk of pebbles in index order
+            if ti.static(self._fused(scatter)):
+                if self.pmode[i] == 0:  # a disk with an owner in the other lane: its sum is complete now
+                    self._gather_particle(i, dt, gravity, scatter)
+            else:
+                self._gather_particle(i, dt, gravity, scatter)
+        # 5. body loads and wear, reduced per fixed chunk of pebbles in index order (with no barrier after the
+        #    gather: the chunks read only what the wall loop stored before the barrier above)
         lo_c, hi_c = _span(self.n_chunks[None], lane, lanes)
         for c in range(lo_c, hi_c):
             self._load_chunk(c, dt)
 
     @ti.func
-    def _gather_particle(self, i, dt, scatter: ti.template()):
+    def _first_wall_id(self, q):
+        """Where the pebbles from id q on start in ``wall_ids`` (increasing ids): a binary search."""
+        lo = 0
+        hi = self.n_wall_ids[None]
+        while lo < hi:
+            mid = ti.raw_div(lo + hi, 2)
+            if self.wall_ids[mid] < q:
+                lo = mid + 1
+            else:
+                hi = mid
+        return lo
+
+    @ti.func
+    def _gather_particle(self, i, dt, gravity, scatter: ti.template()):
         if self.alive[i]:
-            f = self.mass[i] * self.gravity[None]
-            tq = 0.0
-            peak = 0.0
-            energy = 0.0
             if ti.static(self.clumps):
+                f = self.mass[i] * gravity
+                tq = 0.0
+                peak = 0.0
+                energy = 0.0
                 for q in range(self.first_pebble[i], self.first_pebble[i] + self.n_pebble[i]):
                     pf, pt, pmax, pe = self._pebble_load(q, scatter)
                     f += pf
                     tq += pt
                     peak = laws.larger(peak, pmax)
                     energy = laws.larger(energy, pe)
+                self._kick_particle(i, f, tq, peak, energy, dt)
             else:  # particle i is pebble i
                 pf, pt, pmax, pe = self._pebble_load(i, scatter)
-                f += pf
-                tq += pt
-                peak = laws.larger(peak, pmax)
-                energy = laws.larger(energy, pe)
-            self.force[i] = f
-            self.torque[i] = tq
-            if ti.static(self.peaks):
-                self.peak_force[i] = laws.larger(self.peak_force[i], peak)
-                self.peak_energy[i] = laws.larger(self.peak_energy[i], energy)
-            self.v[i] = self.v[i] + 0.5 * dt * f * self.inv_mass[i]  # (no `+=`: see _drift_particle)
-            self.w[i] = self.w[i] + 0.5 * dt * tq * self.inv_inertia[i]
+                self._kick_disk(i, self.mass[i], gravity, pf, pt, pmax, pe, dt)
+
+    @ti.func
+    def _kick_disk(self, i, mass, gravity, pf, pt, pmax, pe, dt):
+        """The end of disk i's gather from its one pebble's load (pair contacts and walls): the same operations
+        as the clump gather's pebble loop, whether the gather or the pair phase (``_fused``) runs it."""
+        f = mass * gravity
+        tq = 0.0
+        f += pf
+        tq += pt
+        self._kick_particle(i, f, tq, laws.larger(0.0, pmax), laws.larger(0.0, pe), dt)
+
+    @ti.func
+    def _kick_particle(self, i, f, tq, peak, energy, dt):
+        """Particle i's force and torque of this step, its damage peaks, and the second half kick."""
+        self.force[i] = f
+        self.torque[i] = tq
+        if ti.static(self.peaks):
+            self.peak_force[i] = laws.larger(self.peak_force[i], peak)
+            self.peak_energy[i] = laws.larger(self.peak_energy[i], energy)
+        self.v[i] = self.v[i] + 0.5 * dt * f * self.inv_mass[i]  # (no `+=`: see _drift_particle)
+        self.w[i] = self.w[i] + 0.5 * dt * tq * self.inv_inertia[i]
 
     @ti.func
     def _rebuild_lists(self, lane, lanes, sync: ti.template(), scatter: ti.template()):
@@ -339,7 +383,7 @@ class StepperMixin:
             self.cell_of[q] = -1
             self.rcount[q] = 0
             if self.alive[self._owner(q)]:
-                cell = self._cell_index(self.ppos[q])
+                cell = self._cell_index(self._pos(q))
                 self.cell_of[q] = cell
                 ti.atomic_add(self.cell_count[cell], 1)
         self._sync(lanes, sync)
@@ -377,7 +421,7 @@ class StepperMixin:
             if self.cell_of[q] >= 0:
                 self._build_particle_list(q)
                 self._build_wall_list(q)
-                self.pbuild[q] = self.ppos[q]
+                self.pbuild[q] = self._pos(q)
                 self._post_reverse_entries(q)
             else:
                 self.ncount[1 - self.current[None], q] = 0
@@ -470,7 +514,7 @@ class StepperMixin:
                     for k in range(self.cell_start[c], self.cell_start[c] + self.cell_count[c]):
                         j = self.sorted_ids[k]
                         if j > q and self._owner(j) != self._owner(q) and \
-                                (self.ppos[j] - self.ppos[q]).norm() < reach + self.prad[j]:
+                                (self._pos(j) - self._pos(q)).norm() < reach + self.prad[j]:
                             if n < cap:
                                 # insertion keeps the list sorted by id: summation order is thread-independent
                                 pos = n
@@ -568,7 +612,7 @@ class StepperMixin:
         r = 0
         reach = self.prad[q] + self.skin[None]
         for k in range(self.n_primitives[None]):
-            qw, flag, dist = self._closest_wall(k, self.ppos[q])
+            qw, flag, dist = self._closest_wall(k, self._pos(q))
             if dist < reach:
                 if n < cap:
                     self.wlist[new, q, n] = k
@@ -599,4 +643,4 @@ class StepperMixin:
     def _export_pebbles(self, p: ti.i32, out: ti.types.ndarray(ndim=2)):
         for q in range(p):
             for d in ti.static(range(2)):
-                out[q, d] = self.ppos[q][d]
+                out[q, d] = self._pos(q)[d]

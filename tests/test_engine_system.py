@@ -282,7 +282,8 @@ def test_an_engine_for_disks_without_peaks_gives_the_same_bits():
     assert ref["peak_force"].max() > 0 and ref["peak_energy"].max() > 0
     assert not got["peak_force"].any() and not got["peak_energy"].any()
     assert np.abs(ref["acc_impulse"]).max() > 0
-    for name in ref:
+    assert set(ref) - set(got) == {"ppos", "pvel"}  # a disk's pebble pose is its particle's
+    for name in got:
         if name not in ("peak_force", "peak_energy", "h_on"):  # h_on: a pair's flag only serves the peaks
             assert np.array_equal(ref[name], got[name]), name
     clump = disk_scene(pos[:4], rad[:4], material(), **world())
