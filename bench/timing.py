@@ -32,10 +32,18 @@ class CaseResult:
     def _median(xs: list[float]) -> float | None:
         return statistics.median(xs) if xs else None
 
+    def by_round(self, peer: list[float]) -> float | None:
+        """The median over the rounds of ours / peer, each round's runs taken back to back (``time_case``):
+        on a VM whose speed drifts over minutes, a ratio within a round compares like with like, where the
+        ratio of the two medians can pair a fast spell of one code with a slow spell of the other."""
+        pairs = [a / b for a, b in zip(self.ours, peer) if b]
+        return self._median(pairs)
+
     def summary(self) -> dict[str, float | None]:
         ours, l1, l2 = (self._median(x) for x in (self.ours, self.lammps_1, self.lammps_2))
         return {"ours": ours, "lammps_1": l1, "lammps_2": l2,
                 "ratio_1": ours / l1 if ours and l1 else None, "ratio_2": ours / l2 if ours and l2 else None,
+                "ratio_2_by_round": self.by_round(self.lammps_2),
                 "seconds_per_particle_step": 1.0 / ours if ours else None}
 
 
@@ -170,16 +178,25 @@ def engine_extra(args) -> dict:
 
 def markdown(results: list[CaseResult], title: str, label: str = "2 threads") -> str:
     lines = [f"## {title}", "",
-             "particle-steps per second (median of repeats); ratio = ours / LAMMPS", "",
+             "particle-steps per second (median of repeats); ratio = ours / LAMMPS (of the medians; by round: "
+             "the median of each round's ratio, its three runs back to back)", "",
              f"| case | N | steps | stepper | ours ({label}) | LAMMPS 1 rank | LAMMPS 2 ranks | ours/L1 | "
-             "ours/L2 | rebuilds |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "ours/L2 | ours/L2 by round | rebuilds |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in results:
         s = r.summary()
         lines.append(f"| {r.case} | {r.particles} | {r.steps} | {r.stepper or '—'} | {_fmt(s['ours'])} | {_fmt(s['lammps_1'])} | "
                      f"{_fmt(s['lammps_2'])} | {_fmt(s['ratio_1'], '.2f')} | {_fmt(s['ratio_2'], '.2f')} | "
-                     f"{r.rebuilds} |")
+                     f"{_fmt(s['ratio_2_by_round'], '.2f')} | {r.rebuilds} |")
     return "\n".join(lines) + "\n"
+
+
+def _case_json(r: CaseResult) -> dict:
+    """A case for the results JSON: its medians and ratios, and every repeat (``*_repeats``; the medians'
+    names alone used to overwrite the lists of repeats they came from)."""
+    fields = asdict(r)
+    repeats = {f"{name}_repeats": fields.pop(name) for name in ("ours", "lammps_1", "lammps_2")}
+    return {**fields, **r.summary(), **repeats}
 
 
 def write_results(name: str, results: list[CaseResult], title: str, extra: dict | None = None,
@@ -187,7 +204,7 @@ def write_results(name: str, results: list[CaseResult], title: str, extra: dict 
     RESULTS.mkdir(parents=True, exist_ok=True)
     payload = {"machine": {"node": platform.node(), "cpus": os.cpu_count(), "python": platform.python_version()},
                "time": time.strftime("%Y-%m-%dT%H:%M:%S"), **(extra or {}),
-               "cases": [{**asdict(r), **r.summary()} for r in results]}
+               "cases": [_case_json(r) for r in results]}
     (RESULTS / f"{name}.json").write_text(json.dumps(payload, indent=2))
     md = markdown(results, title, label)
     (RESULTS / f"{name}.md").write_text(md)

@@ -113,6 +113,17 @@ def test_markdown_table_has_ratios():
     assert "| bed | 10 | 5 | — | 3 | 1 | 1.5 | 3.00 | 2.00 |" in timing.markdown([r], "t")
     r.stepper = "serial"
     assert "| bed | 10 | 5 | serial | 3 |" in timing.markdown([r], "t")
+    # by round: ours 4, 2, 3 against 1.5, 1.5 -> the first two rounds' ratios 2.67 and 1.33, median 2.0
+    assert s["ratio_2_by_round"] == pytest.approx(2.0)
+    drift = timing.CaseResult(case="bed", particles=10, steps=5, ours=[1.0, 1.2, 3.0, 3.3, 3.6],
+                              lammps_2=[0.5, 0.6, 1.5, 1.65, 1.8])  # the machine speeds up 3x mid-run
+    assert drift.summary()["ratio_2"] == pytest.approx(2.0) == drift.summary()["ratio_2_by_round"]
+    drift.lammps_2 = [0.5, 0.6, 0.7, 1.65, 1.8]  # one round where only LAMMPS stayed slow
+    assert drift.summary()["ratio_2_by_round"] == pytest.approx(2.0)
+    assert "| 2.00 | 0 |" in timing.markdown([drift], "t")
+    case = timing._case_json(drift)  # the results JSON keeps every repeat beside the medians
+    assert case["ours_repeats"] == drift.ours and case["lammps_2_repeats"] == drift.lammps_2
+    assert case["ours"] == 3.0 and case["lammps_1_repeats"] == []
 
 
 def test_auto_stepper_is_the_one_workbench_run_picks():
