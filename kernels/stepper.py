@@ -296,11 +296,9 @@ class StepperMixin:
             # accumulates on its turn (its lower-id owners ran before it, in this lane)
             for k in range(self._first_wall_id(lo), self._first_wall_id(hi)):
                 self._pebble_walls(self.wall_ids[k], dt)
-            for a in range(lo, hi):
-                self._pair_contact(a, dt, gravity, scatter)
-        else:
-            for a in range(lo, hi):
-                self._pair_contact(a, dt, gravity, scatter)
+        for a in range(lo, hi):
+            self._pair_contact(a, dt, gravity, scatter)
+        if ti.static(not self._fused(scatter)):  # otherwise the walls, split evenly among the lanes
             lo_w, hi_w = _span(self.n_wall_ids[None], lane, lanes)
             for k in range(lo_w, hi_w):
                 self._pebble_walls(self.wall_ids[k], dt)
