@@ -32,6 +32,29 @@ def slot_field(dtype, pebbles: int, slots: int, buffers: int = 0, vector: int = 
     return field
 
 
+# Records (name, dtype, vector size or 0 for a scalar): fields stored interleaved, one record per index.
+# A step is memory-bound from about 50k disks on (its working set outgrows the caches): one field per
+# quantity made each loop stream a dozen arrays at once, and each partner of a contact cost seven cache
+# lines (position, velocity, spin, mass, inertia, material, radius) where a record costs one or two.
+CONTACT_RECORD = (("x", float, 2), ("vp", float, 2), ("wp", float, 0), ("mass", float, 0),
+                  ("inertia", float, 0), ("mat", ti.i32, 0), ("alive", ti.i32, 0))
+KICK_RECORD = (("v", float, 2), ("force", float, 2), ("w", float, 0), ("theta", float, 0), ("torque", float, 0),
+               ("inv_mass", float, 0), ("inv_inertia", float, 0))
+PEBBLE_RECORD = (("ppos", float, 2), ("pvel", float, 2), ("prad", float, 0), ("owner", ti.i32, 0))
+
+
+def _field(dtype, size: int, shape=None):
+    return ti.Vector.field(size, dtype, shape=shape) if size else ti.field(dtype, shape=shape)
+
+
+def records(count: int, layout) -> dict[str, object]:
+    """The fields of ``layout`` stored as ``count`` records (array of structures): one Taichi dense node
+    holding them all, so record i's members are adjacent in memory. Kernels index them as separate fields."""
+    made = {name: _field(dtype, size) for name, dtype, size in layout}
+    ti.root.dense(ti.i, count).place(*made.values())
+    return made
+
+
 def allocate(cfg: EngineConfig) -> dict[str, object]:
     """All device fields, by name."""
     n, p, k, b, m = cfg.particles, cfg.pebble_capacity, cfg.primitives, cfg.bodies, cfg.materials
@@ -55,20 +78,25 @@ def allocate(cfg: EngineConfig) -> dict[str, object]:
     f["domain"] = ti.Vector.field(4, float, shape=())
     f["release"] = ti.Vector.field(3, float, shape=())
 
-    # particles (rigid clumps)
-    for name in ("x", "v", "vp", "force"):
-        f[name] = ti.Vector.field(2, float, shape=n)
-    for name in ("theta", "w", "wp", "mass", "inv_mass", "inertia", "inv_inertia", "torque", "peak_force",
-                 "peak_energy"):
+    # particles (rigid clumps), stored as records of the fields that the same loops read together
+    # (``records``): what a contact reads of its partner, and what the kicks read and write
+    f.update(records(n, CONTACT_RECORD))
+    f.update(records(n, KICK_RECORD))
+    for name in ("peak_force", "peak_energy"):
         f[name] = ti.field(float, shape=n)
-    for name in ("mat", "alive", "released", "first_pebble", "n_pebble"):
+    for name in ("released", "first_pebble", "n_pebble"):
         f[name] = ti.field(ti.i32, shape=n)
 
-    # pebbles
-    for name in ("offset", "ppos", "pvel", "pbuild"):
+    # pebbles: a clump's pose, velocity, radius and owner as one record; a disk engine reads its particle's
+    # record for the pose and velocity (ForcesMixin._pos), so there its radius stands alone
+    if cfg.clumps:
+        f.update(records(p, PEBBLE_RECORD))
+    else:
+        for name, dtype, size in PEBBLE_RECORD:
+            f[name] = _field(dtype, size, p)
+    for name in ("offset", "pbuild"):
         f[name] = ti.Vector.field(2, float, shape=p)
-    f["prad"] = ti.field(float, shape=p)
-    for name in ("owner", "cell_of", "sorted_ids"):
+    for name in ("cell_of", "sorted_ids"):
         f[name] = ti.field(ti.i32, shape=p)
 
     # half neighbour lists (partners with a higher id only) with the pair's contact history, double-buffered
@@ -88,8 +116,7 @@ def allocate(cfg: EngineConfig) -> dict[str, object]:
     # |F_n|, peak impact energy) for the pebbles whose owners all run in the same lane, and which way the
     # gather reads each pebble (1: this sum, 0: the lists). Not state: the sums are cleared as the gather
     # reads them, the modes are set at each rebuild and cleared by load_state (without peaks: the first three)
-    f["p_acc"] = ti.Vector.field(5 if cfg.peaks else 3, float, shape=p)
-    f["pmode"] = ti.field(ti.i32, shape=p)
+    f.update(records(p, (("p_acc", float, 5 if cfg.peaks else 3), ("pmode", ti.i32, 0))))
     # this step's sum of each pebble's wall contacts (F_x, F_y, torque, peak |F_n|, peak impact energy)
     f["w_out"] = ti.Vector.field(5, float, shape=p)
     # the pebbles with wall candidates in the current wall lists, in increasing id (set at each rebuild),
