@@ -18,18 +18,25 @@ BAR_LIMIT, BAR_GEN, BAR_ABORT, BAR_COUNT, BARRIER_WORDS = 1, 16, 17, 32, 48
 C_FX, C_FY, C_TA, C_TB, C_FN, C_EN, C_OUT = 0, 1, 2, 3, 4, 5, 6  # components of c_out (see allocate)
 
 
-def slot_field(dtype, pebbles: int, slots: int, buffers: int = 0, vector: int = 0):
-    """A per-(pebble, slot) field, indexed [q, s] (or [buffer, q, s]) but stored slot-major: the pebble index
+def slot_records(pebbles: int, slots: int, layout, buffers: int = 0) -> dict[str, object]:
+    """Per-(pebble, slot) fields, indexed [q, s] (or [buffer, q, s]) but stored slot-major: the pebble index
     runs fastest in memory, so a pass over the pebbles reads slot s of neighbouring pebbles from one cache
     line, and the unused tail slots of the fixed capacity are never touched. Pebble-major storage moved
     every slot of the capacity through the cache: a settled 50k bed ran 1.5x faster with capacity 6 than
-    with 12 before this layout (the step is memory-bound)."""
-    field = ti.Vector.field(vector, dtype) if vector else ti.field(dtype)
+    with 12 before this layout (the step is memory-bound). The fields of ``layout`` (see ``records``) are
+    interleaved per (pebble, slot): a contact's partner and history are one stream, not one per field."""
+    made = {name: _field(dtype, size) for name, dtype, size in layout}
     if buffers:
-        ti.root.dense(ti.i, buffers).dense(ti.k, slots).dense(ti.j, pebbles).place(field)
+        node = ti.root.dense(ti.i, buffers).dense(ti.k, slots).dense(ti.j, pebbles)
     else:
-        ti.root.dense(ti.j, slots).dense(ti.i, pebbles).place(field)
-    return field
+        node = ti.root.dense(ti.j, slots).dense(ti.i, pebbles)
+    node.place(*made.values())
+    return made
+
+
+def slot_field(dtype, pebbles: int, slots: int, buffers: int = 0, vector: int = 0):
+    """One per-(pebble, slot) field (``slot_records``)."""
+    return slot_records(pebbles, slots, (("field", dtype, vector),), buffers)["field"]
 
 
 # Records (name, dtype, vector size or 0 for a scalar): fields stored interleaved, one record per index.
@@ -101,7 +108,7 @@ def allocate(cfg: EngineConfig) -> dict[str, object]:
 
     # half neighbour lists (partners with a higher id only) with the pair's contact history, double-buffered
     # (index `current`); the lower-id pebble owns the pair and computes it once per step
-    f["nlist"] = slot_field(ti.i32, p, nl, buffers=2)
+    # (with the contact history: see below)
     f["ncount"] = ti.field(ti.i32, shape=(2, p))
     # reverse lists of the current half lists: slots (a * nl + s) of lower-id partners a, sorted by a
     f["rlist"] = slot_field(ti.i32, p, nl)
@@ -125,14 +132,18 @@ def allocate(cfg: EngineConfig) -> dict[str, object]:
     f["chunk_first"] = ti.field(ti.i32, shape=c + 1)
     for name in ("wblock_sum", "wblock_start"):  # prefix-sum blocks of 256 pebbles (stepper.SCAN_BLOCK)
         f[name] = ti.field(ti.i32, shape=p // 256 + 1)
-    f["wlist"] = slot_field(ti.i32, p, wl, buffers=2)
     f["wcount"] = ti.field(ti.i32, shape=(2, p))
-    for prefix, slots in (("h", nl), ("hw", wl)):  # particle-contact and wall-contact history
-        f[f"{prefix}_ft"] = slot_field(float, p, slots, buffers=2)
-        f[f"{prefix}_on"] = slot_field(ti.i32, p, slots, buffers=2)
-        # rolling springs and maximum overlaps only exist for the laws that need them
-        f[f"{prefix}_roll"] = slot_field(float, p, slots if cfg.rolling == "spring" else 1, buffers=2)
-        f[f"{prefix}_dmax"] = slot_field(float, p, slots if cfg.normal == "hysteretic" else 1, buffers=2)
+    # particle-contact and wall-contact lists with their history, one record per (buffer, pebble, slot):
+    # partner, tangential spring, touching flag, and the rolling spring and maximum overlap of the laws that
+    # need them (the others get a one-slot field, which no kernel reads)
+    for prefix, partner, slots in (("h", "nlist", nl), ("hw", "wlist", wl)):
+        layout = [(f"{prefix}_ft", float, 0), (partner, ti.i32, 0), (f"{prefix}_on", ti.i32, 0)]
+        for name, needed in (("roll", cfg.rolling == "spring"), ("dmax", cfg.normal == "hysteretic")):
+            if needed:
+                layout.append((f"{prefix}_{name}", float, 0))
+            else:
+                f[f"{prefix}_{name}"] = slot_field(float, p, 1, buffers=2)
+        f.update(slot_records(p, slots, layout, buffers=2))
     # this step's wall-contact loads per slot (for the deterministic body/primitive reductions)
     f["wl_force"] = slot_field(float, p, wl, vector=2)
     f["wl_torque"] = slot_field(float, p, wl)
