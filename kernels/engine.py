@@ -81,6 +81,9 @@ class Engine(StepperMixin, ForcesMixin):
         for name, value in self.fields.items():
             setattr(self, name, value)
         self.step_count = 0
+        # each step's gather also runs the next step's kick-drift (StepperMixin._forces), all but the last of
+        # a launch; False: a drift loop at the start of every step instead, the same bits (runtime data)
+        self.fuse_drift = True
         self.dt = 0.0
         self.collision_time = 0.0
         self.scene: Scene | None = None
@@ -222,21 +225,22 @@ class Engine(StepperMixin, ForcesMixin):
             while n > 0:
                 chunk = min(n, 20000)  # bounded, so capacity overflows are reported soon after they happen
                 if self.config.lanes > 1:
-                    self._step_lanes(self.step_count, self.dt, chunk, self.config.lanes)
+                    self._step_lanes(self.step_count, self.dt, chunk, self.config.lanes, int(self.fuse_drift))
                     self._check_lanes()
                 else:
-                    self._step_many(self.step_count, self.dt, chunk)
+                    self._step_many(self.step_count, self.dt, chunk, int(self.fuse_drift))
                 self.step_count += chunk
                 n -= chunk
                 self.check_capacity()
             return
         rebuild = self.rebuild
-        for _ in range(n):
+        for k in range(n):  # the first step drifts every particle, the others were drifted by the step before
             self.step_count += 1
-            self._step_drift(self.step_count * self.dt, self.dt, self.step_count)
+            fused = self.fuse_drift and k > 0
+            self._step_drift(self.step_count * self.dt, self.dt, self.step_count, int(not fused))
             if rebuild[None]:
                 self._step_rebuild()
-            self._step_forces(self.dt)
+            self._step_forces(self.dt, self.step_count, int(self.fuse_drift and k < n - 1))
         self.check_capacity()
 
     def _check_lanes(self) -> None:

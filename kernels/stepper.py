@@ -127,27 +127,28 @@ class StepperMixin:
     # loops have trip count 0 still pays one thread-pool hand-off per loop (6 loops, ~50 us each on an idle
     # 2-core VM: a fifth of a 10k-disk step). The host reads the flag between the launches.
     @ti.kernel
-    def _step_drift(self, t_new: float, dt: float, step: ti.i32):
-        self._drift(t_new, dt, step, 0, 1, False)
+    def _step_drift(self, t_new: float, dt: float, step: ti.i32, particles: ti.i32):
+        self._drift(t_new, dt, step, 0, 1, False, particles)
 
     @ti.kernel
     def _step_rebuild(self):
         self._rebuild_lists(0, 1, False, False)
 
     @ti.kernel
-    def _step_forces(self, dt: float):
-        self._forces(dt, 0, 1, False, False)
+    def _step_forces(self, dt: float, step: ti.i32, drift_next: ti.i32):
+        self._forces(dt, 0, 1, False, False, step, drift_next, self.travel[None])
 
     @ti.kernel
-    def _step_many(self, step0: ti.i32, dt: float, n: ti.i32):
+    def _step_many(self, step0: ti.i32, dt: float, n: ti.i32, fuse: ti.i32):
         """n steps in one launch, every loop serial: for small scenes on a CPU the thread-pool handoff of
         each parallel loop costs more than the work, so one thread doing everything is several times faster."""
         ti.loop_config(serialize=True)
         for k in range(n):
-            self._advance((step0 + k + 1) * dt, dt, step0 + k + 1, 0, 1, False)
+            self._advance((step0 + k + 1) * dt, dt, step0 + k + 1, 0, 1, False, k == 0 or not fuse,
+                          fuse and k < n - 1)
 
     @ti.kernel
-    def _step_lanes(self, step0: ti.i32, dt: float, n: ti.i32, lanes: ti.i32):
+    def _step_lanes(self, step0: ti.i32, dt: float, n: ti.i32, lanes: ti.i32, fuse: ti.i32):
         """n steps in one launch run by ``lanes`` CPU threads at once, each on its share of every phase.
 
         Taichi's CPU backend hands a range-for out in chunks of LANE_CHUNK iterations to its pool threads, so
@@ -161,7 +162,8 @@ class StepperMixin:
                 lane = i // LANE_CHUNK
                 for k in range(n):
                     if self.barrier[BAR_ABORT] == 0:
-                        self._advance((step0 + k + 1) * dt, dt, step0 + k + 1, lane, lanes, True)
+                        self._advance((step0 + k + 1) * dt, dt, step0 + k + 1, lane, lanes, True,
+                                      k == 0 or not fuse, fuse and k < n - 1)
 
     @ti.func
     def _barrier(self, lanes):
@@ -188,37 +190,50 @@ class StepperMixin:
             self._barrier(lanes)
 
     @ti.func
-    def _advance(self, t_new, dt, step, lane, lanes, sync: ti.template()):
-        self._drift(t_new, dt, step, lane, lanes, sync)
+    def _advance(self, t_new, dt, step, lane, lanes, sync: ti.template(), first, drift_next):
+        """One step of a launch: the first step drifts every particle, each later one finds them drifted by
+        the step before (``_forces``' ``drift_next``), and the last one leaves them at the end of the step."""
+        travel = self._drift(t_new, dt, step, lane, lanes, sync, first)
         if self.rebuild[None]:  # 3. neighbour lists when needed (every lane reads the flag after the drift)
             self._rebuild_lists(lane, lanes, sync, True)
-        self._forces(dt, lane, lanes, sync, True)
+            travel = 0.0
+        self._forces(dt, lane, lanes, sync, True, step, drift_next, travel)
         self._sync(lanes, sync)  # every lane ends the step before any lane starts the next
 
     @ti.func
-    def _drift(self, t_new, dt, step, lane, lanes, sync: ti.template()):
+    def _skin_limit(self, travel_before, dt):
+        """The moving walls' travel since the last rebuild after one more step, and the squared pebble
+        displacement that forces a rebuild (negative limit: the walls alone force one)."""
+        travel = travel_before + self.travel_rate[None] * dt
+        limit = ti.min(0.5 * self.skin[None], self.skin[None] - travel)
+        return travel, limit, ti.max(limit, 0.0) ** 2
+
+    @ti.func
+    def _drift(self, t_new, dt, step, lane, lanes, sync: ti.template(), particles):
+        """The start of a step: travel, body poses and, if ``particles``, every particle's kick-drift (which
+        the step before did otherwise, particle by particle: see ``_forces``). Returns the new travel."""
         # 0. travel of moving walls since the last rebuild, and the pebble displacement that forces one
         #    (every lane computes the same limit; lane 0 stores the travel once all lanes have read it)
-        travel = self.travel[None] + self.travel_rate[None] * dt
-        limit = ti.min(0.5 * self.skin[None], self.skin[None] - travel)
+        travel, limit, limit2 = self._skin_limit(self.travel[None], dt)
         if limit <= 0.0:
             self.rebuild[None] = 1
-        limit2 = ti.max(limit, 0.0) ** 2
         # 1. body poses at the new time
         if lane == 0:
             self._pose_bodies(t_new)
         # 2. first half kick and drift, pebble poses
-        lo, hi = _span(self.n_particles[None], lane, lanes)
-        # the scene's constants read once, not per particle: a store to any field may alias them for the
-        # compiler, so inside the loop it would load them again for every particle
-        release = self.release[None]
-        has_release = self.has_release[None]
-        domain = self.domain[None]
-        for i in range(lo, hi):
-            self._drift_particle(i, dt, step, limit2, release, has_release, domain)
+        if particles:
+            lo, hi = _span(self.n_particles[None], lane, lanes)
+            # the scene's constants read once, not per particle: a store to any field may alias them for the
+            # compiler, so inside the loop it would load them again for every particle
+            release = self.release[None]
+            has_release = self.has_release[None]
+            domain = self.domain[None]
+            for i in range(lo, hi):
+                self._drift_particle(i, dt, step, limit2, release, has_release, domain)
         self._sync(lanes, sync)
         if lane == 0:
             self.travel[None] = travel
+        return travel
 
     @ti.func
     def _drift_particle(self, i, dt, step, limit2, rl, has_release, dom):
@@ -286,18 +301,32 @@ class StepperMixin:
         return scatter and not self.clumps
 
     @ti.func
-    def _forces(self, dt, lane, lanes, sync: ti.template(), scatter: ti.template()):
-        # 4. each owned pair contact once and each pebble's walls, then per particle: gather them, second
-        #    half kick
+    def _forces(self, dt, lane, lanes, sync: ti.template(), scatter: ti.template(), step, drift_next, travel):
+        """4. Each owned pair contact once and each pebble's walls, then per particle: gather them, second
+        half kick and, with ``drift_next``, the first half kick and drift of step ``step + 1`` at once.
+
+        That drift is the one the next step's ``_drift`` would do, by the same operations on the same
+        numbers (``travel``: this step's travel after any rebuild), while the particle is still in cache: a
+        particle's position is read by its own pair contacts, its lower-id owners' and its walls only, and
+        all of them ran before its gather (the owners in its lane before its turn, any others before the
+        barrier). A separate drift loop streamed every particle's record through the caches once more per
+        step, the step's largest traffic once the beds outgrow them."""
         lo, hi = _span(self.n_pebbles[None], lane, lanes)
         gravity = self.gravity[None]  # once, not per particle (see _drift)
+        _travel, _limit, limit2 = self._skin_limit(travel, dt)
+        nxt = ti.Vector([limit2, 0.0])  # [0]: the next drift's squared limit, [1]: whether it runs here
+        if drift_next:
+            nxt[1] = 1.0
+        release = self.release[None]
+        has_release = self.has_release[None]
+        domain = self.domain[None]
         if ti.static(self._fused(scatter)):
             # the walls of the lane's own pebbles first: the pair loop then finishes each disk whose sum it
             # accumulates on its turn (its lower-id owners ran before it, in this lane)
             for k in range(self._first_wall_id(lo), self._first_wall_id(hi)):
                 self._pebble_walls(self.wall_ids[k], dt)
         for a in range(lo, hi):
-            self._pair_contact(a, dt, gravity, scatter)
+            self._pair_contact(a, dt, gravity, scatter, step + 1, nxt, release, has_release, domain)
         if ti.static(not self._fused(scatter)):  # otherwise the walls, split evenly among the lanes
             lo_w, hi_w = _span(self.n_wall_ids[None], lane, lanes)
             for k in range(lo_w, hi_w):
@@ -305,11 +334,13 @@ class StepperMixin:
         self._sync(lanes, sync)
         lo_i, hi_i = _span(self.n_particles[None], lane, lanes)
         for i in range(lo_i, hi_i):
+            gather = True
             if ti.static(self._fused(scatter)):
-                if self.pmode[i] == 0:  # a disk with an owner in the other lane: its sum is complete now
-                    self._gather_particle(i, dt, gravity, scatter)
-            else:
+                gather = self.pmode[i] == 0  # a disk with an owner in the other lane: its sum is complete now
+            if gather:
                 self._gather_particle(i, dt, gravity, scatter)
+                if nxt[1] != 0.0:
+                    self._drift_particle(i, dt, step + 1, nxt[0], release, has_release, domain)
         # 5. body loads and wear, reduced per fixed chunk of pebbles in index order (with no barrier after the
         #    gather: the chunks read only what the wall loop stored before the barrier above)
         lo_c, hi_c = _span(self.n_chunks[None], lane, lanes)

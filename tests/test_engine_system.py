@@ -292,6 +292,44 @@ def test_an_engine_for_disks_without_peaks_gives_the_same_bits():
         lean.load(clump)
 
 
+def test_the_next_steps_drift_in_the_gather_gives_the_same_bits():
+    """Each step's gather runs the next step's kick-drift (Engine.fuse_drift, all but the last step of a
+    launch): the same bits as a drift loop at the start of every step, across launches of any length, with
+    moving walls, a release line and particles leaving the domain, on the serial stepper of the general build
+    and on two lanes of the disk build."""
+    rng = np.random.default_rng(11)
+    pos, rad, vel = hex_gas(12, 0.0098, 0.005, rng, 0.8)
+    order = rng.permutation(len(rad))
+    motion = np.array([0.0, -0.05, 4.0, 0.05, 0, 0, 0.002, 0, 6.0, 0])  # the arc turns and shakes
+    scene = disk_scene(pos[order], rad[order], material(friction=0.5), velocities=vel[order],
+                       segments=[(-0.1, -0.08, 0.1, -0.08)], arcs=[(0.0, -0.05, 0.01, 0.0, math.pi)],
+                       wall_material=wall(friction=0.5), motion=motion,
+                       **world(gravity=(0.0, -9.81), domain=(-0.056, -0.09, 0.056, 0.5)))
+    scene.release_line = (-0.05, -0.05, 0.05)
+    for eng in (engine("linear", "spring"),
+                engine("linear", "spring", lanes=min(2, thread_count()), clumps=False, peaks=False)):
+        runs = []
+        for fuse in (False, True):
+            eng.fuse_drift = fuse
+            eng.load(scene)
+            events = []
+            for n in (250, 1, 2, 747):
+                eng.step(n)
+                events.append(eng.drain_events())
+            runs.append((eng.save_state(), eng.loads(), events, eng.counters()))
+        eng.fuse_drift = True
+        (ref, ref_loads, ref_events, ref_counts), (got, got_loads, got_events, got_counts) = runs
+        assert ref_counts == got_counts and ref_counts["alive"] < scene.n_particles  # some left the domain
+        assert sum(len(e["id"]) for e in ref_events) > 0
+        for name in ref:
+            assert np.array_equal(ref[name], got[name]), name
+        for name in ref_loads:
+            assert np.array_equal(ref_loads[name], got_loads[name]), name
+        for a, b in zip(ref_events, got_events):
+            for name in a:
+                assert np.array_equal(a[name], b[name]), name
+
+
 def test_new_scene_compiles_nothing():
     eng = engine("linear")
     rng = np.random.default_rng(0)
