@@ -40,9 +40,9 @@ def slot_field(dtype, pebbles: int, slots: int, buffers: int = 0, vector: int = 
 
 
 # Records (name, dtype, vector size or 0 for a scalar): fields stored interleaved, one record per index.
-# A step is memory-bound from about 50k disks on (its working set outgrows the caches): one field per
-# quantity made each loop stream a dozen arrays at once, and each partner of a contact cost seven cache
-# lines (position, velocity, spin, mass, inertia, material, radius) where a record costs one or two.
+# From about 50k disks a step's working set outgrows the caches: one field per quantity made each loop
+# stream a dozen arrays at once, and each partner of a contact cost seven cache lines (position,
+# velocity, spin, mass, inertia, material, radius) where a record costs one or two (docs/performance.md).
 CONTACT_RECORD = (("x", float, 2), ("vp", float, 2), ("wp", float, 0), ("mass", float, 0),
                   ("inertia", float, 0), ("mat", ti.i32, 0), ("alive", ti.i32, 0))
 KICK_RECORD = (("v", float, 2), ("force", float, 2), ("w", float, 0), ("theta", float, 0), ("torque", float, 0),

@@ -309,8 +309,8 @@ class StepperMixin:
         numbers (``travel``: this step's travel after any rebuild), while the particle is still in cache: a
         particle's position is read by its own pair contacts, its lower-id owners' and its walls only, and
         all of them ran before its gather (the owners in its lane before its turn, any others before the
-        barrier). A separate drift loop streamed every particle's record through the caches once more per
-        step, the step's largest traffic once the beds outgrow them."""
+        barrier). A separate drift loop streamed every particle's records through the caches once more per
+        step (docs/performance.md: 5 % faster on a 200k bed this way, no change on 10k and 50k)."""
         lo, hi = _span(self.n_pebbles[None], lane, lanes)
         gravity = self.gravity[None]  # once, not per particle (see _drift)
         _travel, _limit, limit2 = self._skin_limit(travel, dt)
