@@ -309,15 +309,17 @@ def test_the_next_steps_drift_in_the_gather_gives_the_same_bits():
     for eng in (engine("linear", "spring"),
                 engine("linear", "spring", lanes=min(2, thread_count()), clumps=False, peaks=False)):
         runs = []
-        for fuse in (False, True):
-            eng.fuse_drift = fuse
-            eng.load(scene)
-            events = []
-            for n in (250, 1, 2, 747):
-                eng.step(n)
-                events.append(eng.drain_events())
-            runs.append((eng.save_state(), eng.loads(), events, eng.counters()))
-        eng.fuse_drift = True
+        try:
+            for fuse in (False, True):
+                eng.fuse_drift = fuse
+                eng.load(scene)
+                events = []
+                for n in (250, 1, 2, 747):
+                    eng.step(n)
+                    events.append(eng.drain_events())
+                runs.append((eng.save_state(), eng.loads(), events, eng.counters()))
+        finally:
+            eng.fuse_drift = True  # a shared engine: later tests get the default whatever happened here
         (ref, ref_loads, ref_events, ref_counts), (got, got_loads, got_events, got_counts) = runs
         assert ref_counts == got_counts and ref_counts["alive"] < scene.n_particles  # some left the domain
         assert sum(len(e["id"]) for e in ref_events) > 0
