@@ -17,7 +17,11 @@ import numpy as np
 
 from bench import cases, peer_lammps, timing
 
-SIZES = {10_000: (200, 50), 50_000: (500, 100), 200_000: (1000, 200)}
+# (nx, nrows, settling steps): the bed rings after it lands, the longer the taller it is, so the settling
+# run grows with the rows (400 steps a row). With the deck's default 10000 steps for every size, the 50k bed
+# was still bouncing when the timing began: 0.5 touching pairs per disk and an rms speed of 0.14 m/s,
+# against 1.97 and 0.02 m/s after 80000 steps (docs/performance.md, ninth session).
+SIZES = {10_000: (200, 50, 20_000), 50_000: (500, 100, 40_000), 200_000: (1000, 200, 80_000)}
 DECK = "in.box2d.lmp"
 
 
@@ -55,9 +59,9 @@ def main(argv: list[str] | None = None) -> None:
         else:
             if n not in SIZES:
                 raise SystemExit(f"--sizes: no deck size {n}; use one of {sorted(SIZES)}")
-            nx, nrows = SIZES[n]
-            tag = f"box2d_{n}"
-            state_path = timing.prepare_state(DECK, tag, {"nx": nx, "nrows": nrows})
+            nx, nrows, nsettle = SIZES[n]
+            tag = f"box2d_{n}_settle{nsettle}"  # a state settled otherwise is another cache entry
+            state_path = timing.prepare_state(DECK, tag, {"nx": nx, "nrows": nrows, "nsettle": nsettle})
             state = peer_lammps.read_data(state_path)
         scene = cases.box_scene(state)
         serial, lanes = timing.stepper_for(args, scene.n_particles)
@@ -72,6 +76,7 @@ def main(argv: list[str] | None = None) -> None:
             state.position, state.velocity = st["position"], st["velocity"]
             state.angular_velocity = st["angular_velocity"]
             scene = cases.box_scene(state)
+        result.touching, result.rms_speed = timing.settledness(state)
         lammps = None
         if not args.no_lammps and state_path is not None:
             lammps = timing.lammps_runs(DECK, tag, state_path, args.steps)

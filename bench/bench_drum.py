@@ -29,11 +29,13 @@ def main(argv: list[str] | None = None) -> None:
     timing.engine_arguments(ap, "drum2d")
     args = ap.parse_args(argv)
     scene, state_path = settled_scene()
+    state = peer_lammps.read_data(state_path)
     serial, lanes = timing.stepper_for(args, scene.n_particles)
     result = timing.CaseResult(case="rotating drum 10k", particles=scene.n_particles, steps=args.steps,
                                stepper=timing.stepper_name(serial, lanes, args.threads))
     engine = timing.bench_engine(scene.n_particles, args.arch, args.precision, args.threads, serial=serial,
                                    lanes=lanes, clumps=args.clumps, peaks=args.peaks)
+    result.touching, result.rms_speed = timing.settledness(state)
     lammps = None if args.no_lammps else timing.lammps_runs(DECK, TAG, state_path, args.steps)
     timing.time_case(result, engine, scene, args.steps, args.repeats, lammps)
     timing.write_results(args.name, [result], f"Rotating drum ({args.arch}, {args.precision}, "

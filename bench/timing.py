@@ -10,6 +10,8 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from bench import peer_lammps
 from kernels.scene import Scene
 
@@ -27,6 +29,8 @@ class CaseResult:
     lammps_2: list[float] = field(default_factory=list)
     rebuilds: int = 0
     stepper: str = ""  # stepper_name(): "serial", "lanes, N threads" or "parallel, N threads"
+    touching: float | None = None  # of the state both codes start from (``settledness``)
+    rms_speed: float | None = None
 
     @staticmethod
     def _median(xs: list[float]) -> float | None:
@@ -45,6 +49,23 @@ class CaseResult:
                 "ratio_1": ours / l1 if ours and l1 else None, "ratio_2": ours / l2 if ours and l2 else None,
                 "ratio_2_by_round": self.by_round(self.lammps_2),
                 "seconds_per_particle_step": 1.0 / ours if ours else None}
+
+
+def settledness(state: peer_lammps.DataFile) -> tuple[float, float]:
+    """Touching pairs per disk and the rms speed (m/s) of a bench state: how settled the timed bed is. The
+    cost of a step follows the touching pairs, so a bed still bouncing after its settling run times cheaper
+    work than a settled one (both codes alike)."""
+    from scipy.spatial import cKDTree
+
+    pos = np.asarray(state.position, dtype=float)[:, :2]
+    radius = 0.5 * np.asarray(state.diameter, dtype=float)
+    n = len(pos)
+    if n == 0:
+        return 0.0, 0.0
+    pairs = cKDTree(pos).query_pairs(2.0 * float(radius.max()), output_type="ndarray")
+    gap = np.linalg.norm(pos[pairs[:, 0]] - pos[pairs[:, 1]], axis=1) - radius[pairs[:, 0]] - radius[pairs[:, 1]]
+    speed2 = (np.asarray(state.velocity, dtype=float)[:, :2] ** 2).sum(axis=1)
+    return float((gap < 0.0).sum()) / n, float(np.sqrt(speed2.mean()))
 
 
 def prepare_state(deck: str, tag: str, variables: dict[str, object], ranks: int = 2) -> Path:
@@ -181,13 +202,14 @@ def markdown(results: list[CaseResult], title: str, label: str = "2 threads") ->
              "particle-steps per second (median of repeats); ratio = ours / LAMMPS (of the medians; by round: "
              "the median of each round's ratio, its three runs back to back)", "",
              f"| case | N | steps | stepper | ours ({label}) | LAMMPS 1 rank | LAMMPS 2 ranks | ours/L1 | "
-             "ours/L2 | ours/L2 by round | rebuilds |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "ours/L2 | ours/L2 by round | rebuilds | touching pairs per disk | rms speed (m/s) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in results:
         s = r.summary()
         lines.append(f"| {r.case} | {r.particles} | {r.steps} | {r.stepper or '—'} | {_fmt(s['ours'])} | {_fmt(s['lammps_1'])} | "
                      f"{_fmt(s['lammps_2'])} | {_fmt(s['ratio_1'], '.2f')} | {_fmt(s['ratio_2'], '.2f')} | "
-                     f"{_fmt(s['ratio_2_by_round'], '.2f')} | {r.rebuilds} |")
+                     f"{_fmt(s['ratio_2_by_round'], '.2f')} | {r.rebuilds} | {_fmt(r.touching, '.2f')} | "
+                     f"{_fmt(r.rms_speed, '.3f')} |")
     return "\n".join(lines) + "\n"
 
 

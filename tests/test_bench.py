@@ -105,6 +105,20 @@ def test_drum_comes_from_a_dxf_circle_and_needs_no_rebuild_for_turning(tmp_path)
     assert _travel_rate(off_centre) == pytest.approx(1.0 * (0.1 + 0.4564))
 
 
+def test_settledness_counts_overlapping_pairs_per_disk_and_the_rms_speed():
+    # disks of diameter 6, 6 and 8 mm at x = 0.100, 0.105 and 0.1118: 1-2 overlap by 1 mm, 2-3 by 0.2 mm,
+    # 1-3 are 11.8 mm apart (> 7 mm); a lone fourth disk far away
+    state = peer_lammps.DataFile(ids=np.arange(1, 5), diameter=np.array([0.006, 0.006, 0.008, 0.006]),
+                                 position=np.array([[0.1, 0.0], [0.105, 0.0], [0.1118, 0.0], [0.3, 0.0]]),
+                                 velocity=np.array([[3.0, 4.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]]),
+                                 angular_velocity=np.zeros(4), box=(0.0, -0.1, 0.4, 0.1))
+    touching, rms = timing.settledness(state)
+    assert touching == pytest.approx(2 / 4)
+    assert rms == pytest.approx(math.sqrt(25.0 / 4))
+    state.position[2, 0] = 0.1122  # 2-3 now 7.2 mm apart: 0.2 mm of gap
+    assert timing.settledness(state)[0] == pytest.approx(1 / 4)
+
+
 def test_markdown_table_has_ratios():
     r = timing.CaseResult(case="bed", particles=10, steps=5, ours=[4.0, 2.0, 3.0], lammps_1=[1.0],
                           lammps_2=[1.5, 1.5])
@@ -120,7 +134,9 @@ def test_markdown_table_has_ratios():
     assert drift.summary()["ratio_2"] == pytest.approx(2.0) == drift.summary()["ratio_2_by_round"]
     drift.lammps_2 = [0.5, 0.6, 0.7, 1.65, 1.8]  # one round where only LAMMPS stayed slow
     assert drift.summary()["ratio_2_by_round"] == pytest.approx(2.0)
-    assert "| 2.00 | 0 |" in timing.markdown([drift], "t")
+    assert "| 2.00 | 0 | — | — |" in timing.markdown([drift], "t")
+    drift.touching, drift.rms_speed = 1.97, 0.0201
+    assert "| 2.00 | 0 | 1.97 | 0.020 |" in timing.markdown([drift], "t")
     case = timing._case_json(drift)  # the results JSON keeps every repeat beside the medians
     assert case["ours_repeats"] == drift.ours and case["lammps_2_repeats"] == drift.lammps_2
     assert case["ours"] == 3.0 and case["lammps_1_repeats"] == []
