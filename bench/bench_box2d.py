@@ -82,10 +82,12 @@ def main(argv: list[str] | None = None) -> None:
             lammps = timing.lammps_runs(DECK, tag, state_path, args.steps)
         timing.time_case(result, engine, scene, args.steps, args.repeats, lammps)
         results.append(result)
+    flat = timing.flatness(results)
+    notes = [] if flat is None else [f"Cost per particle-step, dearest / cheapest bed: {flat:.2f} (target <= 1.20)"]
     timing.write_results(args.name, results, f"Settled 2D bed ({args.arch}, {args.precision}, "
                                              f"{timing.engine_label(args)})",
                          label=timing.engine_label(args),
-                         extra=timing.engine_extra(args))
+                         extra={**timing.engine_extra(args), "flatness": flat}, notes=notes)
 
 
 if __name__ == "__main__":

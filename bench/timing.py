@@ -29,6 +29,7 @@ class CaseResult:
     lammps_2: list[float] = field(default_factory=list)
     rebuilds: int = 0
     stepper: str = ""  # stepper_name(): "serial", "lanes, N threads" or "parallel, N threads"
+    steal: list[float] = field(default_factory=list)  # per round: the share of CPU time the host took away
     touching: float | None = None  # of the state both codes start from (``settledness``)
     rms_speed: float | None = None
 
@@ -148,16 +149,40 @@ def time_engine(engine, scene: Scene, steps: int, warm: int = 200) -> tuple[floa
     return rate, counters["rebuilds"]
 
 
+def cpu_ticks(stat: str = "/proc/stat") -> tuple[int, int] | None:
+    """(steal, total) CPU ticks since boot from Linux's /proc/stat, None elsewhere. On a VM "steal" is the
+    time the host ran something else while this guest wanted the CPU: a round of a bench that lost a tenth
+    of its time this way reads slow for reasons no code change explains."""
+    try:
+        with open(stat) as f:
+            fields = f.readline().split()
+    except OSError:
+        return None
+    if not fields or fields[0] != "cpu" or len(fields) < 9:
+        return None
+    ticks = [int(x) for x in fields[1:]]
+    return ticks[7], sum(ticks[:8])  # user nice system idle iowait irq softirq steal (guest time is in user)
+
+
 def time_case(result: CaseResult, engine, scene: Scene, steps: int, repeats: int,
               lammps: Callable[[int], float] | None) -> None:
     """Fill ``result``: this engine, then LAMMPS on 1 and on 2 ranks (``lammps(ranks)``: one timed run),
     ``repeats`` times over. Interleaved, a slow spell of a shared VM slows all three rather than one."""
-    for _ in range(repeats):
-        rate, result.rebuilds = time_engine(engine, scene, steps)
+    for k in range(repeats):
+        before = cpu_ticks()
+        try:
+            rate, result.rebuilds = time_engine(engine, scene, steps)
+        except Exception:
+            print(f"[ours] {result.case}: repeat {k + 1} of {repeats} failed after the rates {result.ours}",
+                  flush=True)
+            raise
         result.ours.append(rate)
         if lammps is not None:
             result.lammps_1.append(lammps(1))
             result.lammps_2.append(lammps(2))
+        after = cpu_ticks()
+        if before and after and after[1] > before[1]:
+            result.steal.append((after[0] - before[0]) / (after[1] - before[1]))
     print(f"[ours] {result.case}: {result.ours}", flush=True)
     if lammps is not None:
         print(f"[lammps 1] {result.case}: {result.lammps_1}", flush=True)
@@ -202,15 +227,22 @@ def markdown(results: list[CaseResult], title: str, label: str = "2 threads") ->
              "particle-steps per second (median of repeats); ratio = ours / LAMMPS (of the medians; by round: "
              "the median of each round's ratio, its three runs back to back)", "",
              f"| case | N | steps | stepper | ours ({label}) | LAMMPS 1 rank | LAMMPS 2 ranks | ours/L1 | "
-             "ours/L2 | ours/L2 by round | rebuilds | touching pairs per disk | rms speed (m/s) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "ours/L2 | ours/L2 by round | rebuilds | touching pairs per disk | rms speed (m/s) | CPU steal |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in results:
         s = r.summary()
         lines.append(f"| {r.case} | {r.particles} | {r.steps} | {r.stepper or '—'} | {_fmt(s['ours'])} | {_fmt(s['lammps_1'])} | "
                      f"{_fmt(s['lammps_2'])} | {_fmt(s['ratio_1'], '.2f')} | {_fmt(s['ratio_2'], '.2f')} | "
                      f"{_fmt(s['ratio_2_by_round'], '.2f')} | {r.rebuilds} | {_fmt(r.touching, '.2f')} | "
-                     f"{_fmt(r.rms_speed, '.3f')} |")
+                     f"{_fmt(r.rms_speed, '.3f')} | {_steal(r.steal)} |")
     return "\n".join(lines) + "\n"
+
+
+def _steal(shares: list[float]) -> str:
+    """The rounds' CPU steal as "median (max)" in per cent."""
+    if not shares:
+        return "—"
+    return f"{100 * statistics.median(shares):.0f} % ({100 * max(shares):.0f} %)"
 
 
 def _case_json(r: CaseResult) -> dict:
@@ -221,14 +253,21 @@ def _case_json(r: CaseResult) -> dict:
     return {**fields, **r.summary(), **repeats}
 
 
+def flatness(results: list[CaseResult]) -> float | None:
+    """The dearest over the cheapest cost per particle-step among the cases (medians): 1.0 is flat."""
+    rates = [r.summary()["ours"] for r in results]
+    rates = [x for x in rates if x]
+    return max(rates) / min(rates) if len(rates) > 1 else None
+
+
 def write_results(name: str, results: list[CaseResult], title: str, extra: dict | None = None,
-                  label: str = "2 threads") -> Path:
+                  label: str = "2 threads", notes: list[str] | None = None) -> Path:
     RESULTS.mkdir(parents=True, exist_ok=True)
     payload = {"machine": {"node": platform.node(), "cpus": os.cpu_count(), "python": platform.python_version()},
                "time": time.strftime("%Y-%m-%dT%H:%M:%S"), **(extra or {}),
                "cases": [_case_json(r) for r in results]}
     (RESULTS / f"{name}.json").write_text(json.dumps(payload, indent=2))
-    md = markdown(results, title, label)
+    md = markdown(results, title, label) + "".join(f"\n{line}\n" for line in notes or [])
     (RESULTS / f"{name}.md").write_text(md)
     print(md)
     return RESULTS / f"{name}.json"

@@ -105,6 +105,15 @@ def test_drum_comes_from_a_dxf_circle_and_needs_no_rebuild_for_turning(tmp_path)
     assert _travel_rate(off_centre) == pytest.approx(1.0 * (0.1 + 0.4564))
 
 
+def test_cpu_ticks_reads_steal_and_total_from_proc_stat(tmp_path):
+    stat = tmp_path / "stat"
+    stat.write_text("cpu  100 5 20 800 3 0 2 70 9 0\ncpu0 50 2 10 400 1 0 1 35 0 0\n")
+    assert timing.cpu_ticks(str(stat)) == (70, 100 + 5 + 20 + 800 + 3 + 0 + 2 + 70)
+    assert timing.cpu_ticks(str(tmp_path / "missing")) is None
+    stat.write_text("intr 1 2 3\n")
+    assert timing.cpu_ticks(str(stat)) is None
+
+
 def test_settledness_counts_overlapping_pairs_per_disk_and_the_rms_speed():
     # disks of diameter 6, 6 and 8 mm at x = 0.100, 0.105 and 0.1118: 1-2 overlap by 1 mm, 2-3 by 0.2 mm,
     # 1-3 are 11.8 mm apart (> 7 mm); a lone fourth disk far away
@@ -134,9 +143,12 @@ def test_markdown_table_has_ratios():
     assert drift.summary()["ratio_2"] == pytest.approx(2.0) == drift.summary()["ratio_2_by_round"]
     drift.lammps_2 = [0.5, 0.6, 0.7, 1.65, 1.8]  # one round where only LAMMPS stayed slow
     assert drift.summary()["ratio_2_by_round"] == pytest.approx(2.0)
-    assert "| 2.00 | 0 | — | — |" in timing.markdown([drift], "t")
-    drift.touching, drift.rms_speed = 1.97, 0.0201
-    assert "| 2.00 | 0 | 1.97 | 0.020 |" in timing.markdown([drift], "t")
+    assert "| 2.00 | 0 | — | — | — |" in timing.markdown([drift], "t")
+    drift.touching, drift.rms_speed, drift.steal = 1.97, 0.0201, [0.02, 0.11, 0.01]
+    assert "| 2.00 | 0 | 1.97 | 0.020 | 2 % (11 %) |" in timing.markdown([drift], "t")
+    assert timing.flatness([r, drift]) == pytest.approx(1.0)  # both medians are 3.0
+    assert timing.flatness([r, timing.CaseResult(case="big", particles=20, steps=5, ours=[2.5])]) == 1.2
+    assert timing.flatness([r]) is None
     case = timing._case_json(drift)  # the results JSON keeps every repeat beside the medians
     assert case["ours_repeats"] == drift.ours and case["lammps_2_repeats"] == drift.lammps_2
     assert case["ours"] == 3.0 and case["lammps_1_repeats"] == []
