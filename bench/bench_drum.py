@@ -19,17 +19,18 @@ TAG = "drum2d_10000"
 
 
 def settled_scene():
-    """The engine scene of the settled drum (LAMMPS settles it once, cached), and the LAMMPS data file."""
+    """The engine scene of the settled drum (LAMMPS settles it once, cached), the LAMMPS data file and the
+    state read from it."""
     state_path = timing.prepare_state(DECK, TAG, {"R": RADIUS, "omega": OMEGA})
-    return cases.drum_scene(peer_lammps.read_data(state_path), RADIUS, OMEGA), state_path
+    state = peer_lammps.read_data(state_path)
+    return cases.drum_scene(state, RADIUS, OMEGA), state_path, state
 
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     timing.engine_arguments(ap, "drum2d")
     args = ap.parse_args(argv)
-    scene, state_path = settled_scene()
-    state = peer_lammps.read_data(state_path)
+    scene, state_path, state = settled_scene()
     serial, lanes = timing.stepper_for(args, scene.n_particles)
     result = timing.CaseResult(case="rotating drum 10k", particles=scene.n_particles, steps=args.steps,
                                stepper=timing.stepper_name(serial, lanes, args.threads))
