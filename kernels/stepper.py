@@ -314,9 +314,9 @@ class StepperMixin:
         lo, hi = _span(self.n_pebbles[None], lane, lanes)
         gravity = self.gravity[None]  # once, not per particle (see _drift)
         _travel, _limit, limit2 = self._skin_limit(travel, dt)
-        nxt = ti.Vector([limit2, 0.0])  # [0]: the next drift's squared limit, [1]: whether it runs here
+        drift_here = 0  # whether the next step's drift runs here (its squared skin limit: limit2)
         if drift_next:
-            nxt[1] = 1.0
+            drift_here = 1
         release = self.release[None]
         has_release = self.has_release[None]
         domain = self.domain[None]
@@ -326,7 +326,7 @@ class StepperMixin:
             for k in range(self._first_wall_id(lo), self._first_wall_id(hi)):
                 self._pebble_walls(self.wall_ids[k], dt)
         for a in range(lo, hi):
-            self._pair_contact(a, dt, gravity, scatter, step + 1, nxt, release, has_release, domain)
+            self._pair_contact(a, dt, gravity, scatter, step + 1, drift_here, limit2, release, has_release, domain)
         if ti.static(not self._fused(scatter)):  # otherwise the walls, split evenly among the lanes
             lo_w, hi_w = _span(self.n_wall_ids[None], lane, lanes)
             for k in range(lo_w, hi_w):
@@ -339,8 +339,8 @@ class StepperMixin:
                 gather = self.pmode[i] == 0  # a disk with an owner in the other lane: its sum is complete now
             if gather:
                 self._gather_particle(i, dt, gravity, scatter)
-                if nxt[1] != 0.0:
-                    self._drift_particle(i, dt, step + 1, nxt[0], release, has_release, domain)
+                if drift_here:
+                    self._drift_particle(i, dt, step + 1, limit2, release, has_release, domain)
         # 5. body loads and wear, reduced per fixed chunk of pebbles in index order (with no barrier after the
         #    gather: the chunks read only what the wall loop stored before the barrier above)
         lo_c, hi_c = _span(self.n_chunks[None], lane, lanes)
