@@ -9,8 +9,8 @@ from kernels.fields import C_EN, C_FN, C_FX, C_FY, C_TA, C_TB
 @ti.data_oriented
 class ForcesMixin:
     @ti.func
-    def _pair_contact(self, a, dt, gravity, scatter: ti.template(), step_next, drift_here, limit2, release, has_release,
-                      domain):
+    def _pair_contact(self, a, dt, gravity, scatter: ti.template(), step_next, drift_next, limit2, release,
+                      has_release, domain):
         """The pair contacts that pebble a owns (its half list: partners of higher id), each once.
 
         Each contact's result reaches the pebbles' sums in the gather's order (lower-id owners first, in
@@ -24,7 +24,7 @@ class ForcesMixin:
         Accumulating here spares the gather the reverse-list walk and the slot reads. In an engine for disks
         (``StepperMixin._fused``) a's sum is then complete at the end of its turn, its walls having run
         before the pair loop, so its gather and second half kick follow at once, from the sum in registers,
-        and with them the next step's kick-drift (``drift_here``, ``limit2``, ``release``, ``has_release``,
+        and with them the next step's kick-drift (``drift_next``, ``limit2``, ``release``, ``has_release``,
         ``domain``: see ``StepperMixin._forces``).
 
         Everything of pebble a and its particle is read once into locals before the slot loop, and each
@@ -118,7 +118,7 @@ class ForcesMixin:
                         f_sum, t_sum, fmax_sum, emax_sum = self._sum_load(acc)
                         pf, pt, pmax, pe = self._with_walls(a, f_sum, t_sum, fmax_sum, emax_sum)
                         self._kick_disk(a, mass_a, gravity, pf, pt, pmax, pe, dt)
-                        if drift_here:
+                        if drift_next:
                             self._drift_particle(a, dt, step_next, limit2, release, has_release, domain)
                 else:
                     self.p_acc[a] = acc

@@ -313,10 +313,7 @@ class StepperMixin:
         step (docs/performance.md: 5 % faster on a 200k bed this way, no change on 10k and 50k)."""
         lo, hi = _span(self.n_pebbles[None], lane, lanes)
         gravity = self.gravity[None]  # once, not per particle (see _drift)
-        _travel, _limit, limit2 = self._skin_limit(travel, dt)
-        drift_here = 0  # whether the next step's drift runs here (its squared skin limit: limit2)
-        if drift_next:
-            drift_here = 1
+        _travel, _limit, limit2 = self._skin_limit(travel, dt)  # limit2: the next drift's squared skin limit
         release = self.release[None]
         has_release = self.has_release[None]
         domain = self.domain[None]
@@ -326,7 +323,7 @@ class StepperMixin:
             for k in range(self._first_wall_id(lo), self._first_wall_id(hi)):
                 self._pebble_walls(self.wall_ids[k], dt)
         for a in range(lo, hi):
-            self._pair_contact(a, dt, gravity, scatter, step + 1, drift_here, limit2, release, has_release, domain)
+            self._pair_contact(a, dt, gravity, scatter, step + 1, drift_next, limit2, release, has_release, domain)
         if ti.static(not self._fused(scatter)):  # otherwise the walls, split evenly among the lanes
             lo_w, hi_w = _span(self.n_wall_ids[None], lane, lanes)
             for k in range(lo_w, hi_w):
@@ -339,7 +336,7 @@ class StepperMixin:
                 gather = self.pmode[i] == 0  # a disk with an owner in the other lane: its sum is complete now
             if gather:
                 self._gather_particle(i, dt, gravity, scatter)
-                if drift_here:
+                if drift_next:
                     self._drift_particle(i, dt, step + 1, limit2, release, has_release, domain)
         # 5. body loads and wear, reduced per fixed chunk of pebbles in index order (with no barrier after the
         #    gather: the chunks read only what the wall loop stored before the barrier above)
