@@ -137,8 +137,7 @@ def time_engine(engine, scene: Scene, steps: int, warm: int = 200) -> tuple[floa
     """One timed run of ``steps`` steps from a fresh load of the scene and ``warm`` untimed steps (the first
     run compiles): the stretch of the trajectory that each LAMMPS run times (``nwarm`` untimed and ``nrun``
     timed steps from the settled state). Consecutive blocks of one run would time later stretches instead,
-    and a turning drum gets slower as its flow develops (3.7 -> 3.3e7 over three blocks of 2000 steps,
-    measured). Returns the rate and the run's rebuilds."""
+    and a turning drum gets slower as its flow develops. Returns the rate and the run's rebuilds."""
     engine.load(scene)
     engine.step(warm)
     t0 = time.perf_counter()
@@ -232,7 +231,8 @@ def markdown(results: list[CaseResult], title: str, label: str = "2 threads") ->
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in results:
         s = r.summary()
-        lines.append(f"| {r.case} | {r.particles} | {r.steps} | {r.stepper or '—'} | {_fmt(s['ours'])} | {_fmt(s['lammps_1'])} | "
+        lines.append(f"| {r.case} | {r.particles} | {r.steps} | {r.stepper or '—'} | {_fmt(s['ours'])} | "
+                     f"{_fmt(s['lammps_1'])} | "
                      f"{_fmt(s['lammps_2'])} | {_fmt(s['ratio_1'], '.2f')} | {_fmt(s['ratio_2'], '.2f')} | "
                      f"{_fmt(s['ratio_2_by_round'], '.2f')} | {r.rebuilds} | {_fmt(r.touching, '.2f')} | "
                      f"{_fmt(r.rms_speed, '.3f')} | {_steal(r.steal)} |")
@@ -247,8 +247,8 @@ def _steal(shares: list[float]) -> str:
 
 
 def _case_json(r: CaseResult) -> dict:
-    """A case for the results JSON: its medians and ratios, and every repeat (``*_repeats``; the medians'
-    names alone used to overwrite the lists of repeats they came from)."""
+    """A case for the results JSON: its medians and ratios, and every repeat under ``*_repeats`` (the
+    medians take the plain names ``ours``, ``lammps_1``, ``lammps_2``)."""
     fields = asdict(r)
     repeats = {f"{name}_repeats": fields.pop(name) for name in ("ours", "lammps_1", "lammps_2")}
     return {**fields, **r.summary(), **repeats}

@@ -27,6 +27,7 @@ from kernels.adjacency import primitive_adjacency, primitive_ends  # noqa: F401 
 from kernels.lanes import SPIN_LIMIT, STOP_NONE
 from kernels.readback import widen_state  # noqa: F401  (re-exported)
 from kernels.stepper import StepperMixin
+from kernels.wall_search import WallSearchMixin
 
 
 # The lanes stepper's budget of barrier polls per lane and launch: LANE_PATIENCE, plus per step done
@@ -50,7 +51,7 @@ class StepOptions:
     impact_speed: float = 1.0  # m/s, for the Hertz collision time
 
 
-class Engine(StepperMixin, ForcesMixin, BondMixin):
+class Engine(StepperMixin, ForcesMixin, WallSearchMixin, BondMixin):
     def __init__(self, config: EngineConfig | None = None, arch: str | None = None, precision: str | None = None,
                  threads: int | None = None):
         state = ensure_init(arch=arch, precision=precision, threads=threads)
@@ -88,6 +89,7 @@ class Engine(StepperMixin, ForcesMixin, BondMixin):
         self.step_count = 0
         self.lane_choice = LaneChoice(self.config.lanes)  # how many lanes each launch runs (reset by load)
         self.modes_for = 0  # the lane count the pebbles' gather modes were set for (0: all clear, fit any)
+        self.serial_kernel_built = False  # whether a lanes engine has launched the serial kernel (compiled it)
         self.dt = 0.0
         self.collision_time = 0.0
         self.scene: Scene | None = None
@@ -185,6 +187,7 @@ class Engine(StepperMixin, ForcesMixin, BondMixin):
         rmax = float(scene.pebble_radius.max()) if p else 1e-3
         skin = opts.skin if opts.skin is not None else 0.6 * rmin
         self._set_grid(scene.domain, 2 * rmax + skin)
+        self._load_wall_grid(scene.prim_kind, data, scene.prim_body, b, rmax + skin)
         self.particles.n_particles[None], self.pebble.n_pebbles[None] = n, p
         self.bounds.n_primitives[None], self.bounds.n_bodies[None] = k, b
         self.contacts.skin[None] = skin
@@ -283,9 +286,15 @@ class Engine(StepperMixin, ForcesMixin, BondMixin):
         if lanes > 1 and self.modes_for not in (0, lanes):
             self._set_lane_modes(lanes)  # the lists were built for another lane count (see _set_lane_modes)
         t0 = time.perf_counter()
-        self._step_lanes(self.step_count, self.dt, steps, lanes)
-        done = self._check_lanes(steps)
-        self.lane_choice.record(lanes, done, time.perf_counter() - t0, done < steps)
+        compiles = lanes == 1 and not self.serial_kernel_built
+        if lanes == 1:  # the serial kernel: the same bits, without the lanes' barriers and stop checks (faster)
+            self._step_many(self.step_count, self.dt, steps)
+            done = steps
+            self.serial_kernel_built = True
+        else:
+            self._step_lanes(self.step_count, self.dt, steps, lanes)
+            done = self._check_lanes(steps)
+        self.lane_choice.record(lanes, done, time.perf_counter() - t0, done < steps, timed=not compiles)
         self.modes_for = lanes  # (a rebuild on one lane sets modes that fit one lane only)
         return done
 

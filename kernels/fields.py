@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import taichi as ti
 
+from kernels import wall_search
 from kernels.columns import CONTACT_OUT, LOAD, MOTION
 from kernels.bonds import HISTORY as BOND_HISTORY
 from kernels.config import CapacityError, EngineConfig  # noqa: F401  (re-exported)
@@ -171,6 +172,7 @@ def allocate(cfg: EngineConfig) -> dict[str, object]:
     f["bcos"] = ti.field(float, shape=b)  # cos and sin of its angle, once per step rather than per wall contact
     f["bsin"] = ti.field(float, shape=b)
     f["bomega"] = ti.field(float, shape=b)
+    f.update(wall_search.allocate(cfg))  # per-body grids of the primitives (wall candidates at a rebuild)
 
     # cumulative loads, per reduction chunk (summed in fixed order on the host)
     f["acc_impulse"] = ti.Vector.field(2, float, shape=(c, b))
@@ -217,7 +219,8 @@ GROUPS = {
                  "wl_force", "wl_torque", "wl_power", "wl_wear", "wl_impact"),
     # boundary primitives, the bodies that carry them and their motion, and the domain
     "bounds": ("n_primitives", "n_bodies", "pkind", "pbody", "pdata", "padj", "motion", "bmat", "bcenter", "bvel",
-               "bcos", "bsin", "bomega", "travel", "travel_rate", "domain"),
+               "bcos", "bsin", "bomega", "travel", "travel_rate", "domain",
+               "wg_origin", "wg_h", "wg_dims", "wg_start", "wg_count", "wg_ids", "wall_search_all"),
     "grid": ("n_cells", "grid_nx", "grid_ny", "grid_h", "grid_origin", "cell_count", "cell_start", "cell_fill",
              "block_sum", "block_start"),
     # what a run reads out: body loads and wear per reduction chunk, release-line events, removals

@@ -213,22 +213,4 @@ class RebuildMixin:
 
     @ti.func
     def _build_wall_list(self, q):
-        old = self.contacts.current[None]
-        new = 1 - old
-        cap = self.contacts.wlist.shape[2]
-        n = 0
-        r = 0
-        reach = self.pebble.prad[q] + self.contacts.skin[None]
-        for k in range(self.bounds.n_primitives[None]):
-            qw, flag, dist = self._closest_wall(k, self._pos(q))
-            if dist < reach:
-                if n < cap:
-                    self.contacts.wlist[new, q, n] = k
-                    while r < self.contacts.wcount[old, q] and self.contacts.wlist[old, q, r] < k:
-                        r += 1
-                    found = r < self.contacts.wcount[old, q] and self.contacts.wlist[old, q, r] == k
-                    self._carry_history(self.contacts.hw_on, self.wall_history, q, n, r, found)
-                else:
-                    ti.atomic_max(self.contacts.overflow_walls[None], n + 1)
-                n += 1
-        self.contacts.wcount[new, q] = ti.min(n, cap)
+        self._wall_list(q)  # kernels/wall_search.py: through the per-body grids of primitives

@@ -112,10 +112,10 @@ def geometry(
     from workbench.cad.dxf_export import export_dxf
     from workbench.config import load_design
     from workbench.geometry.preview import render_preview
-    from workbench.scene import build_part
+    from workbench.scene import part_for_design
 
     d = load_design(design, set_ or [], command_line=True)
-    part, report = build_part(d)
+    part, report = part_for_design(d)
     out.mkdir(parents=True, exist_ok=True)
     dxf = export_dxf(part, out / f"{d.name}.dxf")
     png = render_preview(part, out / f"{d.name}.png", title=d.name)
@@ -148,8 +148,8 @@ def study(
     study_file: Path = typer.Argument(..., help="study YAML file"),
     workers: Optional[int] = typer.Option(None, "--workers", "-j", help="local worker processes (default: cores)"),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler, e.g. tcp://host:8786"),
-    out: Optional[Path] = typer.Option(None, "--out", "-o",
-                                       help="study folder: runs, records, tables, plots, report (default: studies/<name>)"),
+    out: Optional[Path] = typer.Option(
+        None, "--out", "-o", help="study folder: runs, records, tables, plots, report (default: studies/<name>)"),
     quiet: bool = QuietOption,
 ) -> None:
     """Parameter study: runs in parallel (local processes or Dask), then tables, plots and a report."""
@@ -299,7 +299,7 @@ def main(argv: list[str] | None = None) -> int:
     except SimulationError as e:
         if STATE["debug"]:
             raise
-        typer.echo(f"simulation failed: {e}", err=True)
+        typer.echo(str(e), err=True)  # SimulationError's text starts "simulation failed"
         return 3
     except Interrupted as e:
         typer.echo(str(e), err=True)

@@ -22,8 +22,8 @@ from typing import Callable
 from workbench.errors import UserError
 
 __all__ = [
-    "KINDS", "QuantityError", "evaluate_expression", "format_quantity", "is_dimensional", "kind_name",
-    "parse_quantity",
+    "KINDS", "QuantityError", "convert_quantity", "evaluate_expression", "format_quantity", "is_dimensional",
+    "kind_name", "parse_quantity",
     "plain_number", "suggested_unit", "unit_names",
 ]
 
@@ -252,6 +252,25 @@ def parse_quantity(value: object, kind: str, *, where: str = "") -> float:
     return number
 
 
+def convert_quantity(value: object, kind: str, *, gt: float | None = None, ge: float | None = None,
+                     lt: float | None = None, le: float | None = None) -> float:
+    """``parse_quantity`` plus bounds, raising ``ValueError`` with a unit-aware message."""
+    try:
+        number = parse_quantity(value, kind)
+    except QuantityError as error:
+        raise ValueError(error.reason) from None
+    shown = format_quantity(number, kind)
+    if gt is not None and not number > gt:
+        raise ValueError(f"must be greater than {format_quantity(gt, kind)}, got {shown}")
+    if ge is not None and not number >= ge:
+        raise ValueError(f"must be at least {format_quantity(ge, kind)}, got {shown}")
+    if lt is not None and not number < lt:
+        raise ValueError(f"must be less than {format_quantity(lt, kind)}, got {shown}")
+    if le is not None and not number <= le:
+        raise ValueError(f"must be at most {format_quantity(le, kind)}, got {shown}")
+    return number
+
+
 def _parse_text(text: str, kind: str, where: str) -> float:
     if _normal_unit(text) is not None:
         raise QuantityError(f"{text!r} has a unit but no number; {_accepted(kind)}", where=where)
@@ -305,11 +324,19 @@ _SCALED_UNITS = {
 }
 
 
-def format_quantity(value: float, kind: str, *, digits: int = 6) -> str:
+def format_quantity(value: float, kind: str | None = None, *, digits: int = 6, unit: str | None = None) -> str:
     """``value`` (SI) written in the unit people use for ``kind``: 0.06 -> "60 mm", 3.1416 -> "30 rpm".
 
     ``parse_quantity(format_quantity(x, kind), kind)`` gives ``x`` back to ``digits`` significant digits.
+    ``unit`` (one of the spellings of `unit_names`) writes it in that unit instead; the kind may then be
+    left out (a colour bar's "0.25 m/s" knows its unit, not its kind).
     """
+    if unit is not None:
+        if unit not in _ALL_UNITS or (kind is not None and _ALL_UNITS[unit][0] != kind):
+            raise ValueError(f"unknown unit {unit!r}" + (f" for {kind}" if kind else ""))
+        return f"{value / _ALL_UNITS[unit][1]:.{digits}g} {unit}"
+    if kind is None:
+        raise ValueError("format_quantity needs a kind or a unit")
     _check_kind(kind)
     if kind == "count":
         return str(int(value))

@@ -12,6 +12,7 @@ design_python_name_tag.yaml: {command: geometry, contains: ["line 7", "python/na
 design_misspelt_section.yaml: {command: geometry, contains: ["granualr (line 6)"], advice: "did you mean 'granular'"}
 design_misspelt_parameter.yaml: {command: geometry, contains: ["part.parameters.widht (line 4)"], advice: "did you mean 'width'"}
 design_misspelt_run_key.yaml: {command: geometry, contains: ["run.duraton (line 14)"], advice: "did you mean 'duration'"}
+design_unknown_tangential_law.yaml: {command: geometry, contains: ["run.contact.tangential (line 14)", "sticky", "spring"], advice: "is not one of spring"}
 design_count_text.yaml: {command: geometry, contains: ["granular.count (line 11)", "'many'"], advice: "write a whole number"}
 design_count_fraction.yaml: {command: geometry, contains: ["granular.count (line 11)", "2.5"], advice: "write a whole number"}
 design_wrong_unit_kind.yaml: {command: geometry, contains: ["granular.size.diameter (line 10)", "mass"], advice: "a length is expected"}
@@ -96,3 +97,4 @@ design_bond_sd_above_mean.yaml: {command: geometry, contains: ["run.bonds.tensil
 design_bond_stretch_beyond_skin.yaml: {command: run, contains: ["run.bonds.tensile_strength", "skin"], advice: "raise normal_stiffness or lower the tensile strength"}
 design_adhesion_ratio_range.yaml: {command: geometry, contains: ["granular.overrides.adhesion_ratio (line 13)", "-0.5"], advice: "must be at least 0"}
 design_bond_pairs_bad.yaml: {command: run, file: bond_pairs_bad.csv, contains: ["run.bonds.pairs_file", "line 2 is '3,three'"], advice: "write two pebble ids a,b"}
+design_tool_deeper_than_bin.yaml: {command: geometry, contains: ["wide_blade", "depth 300 mm", "bin_depth 250 mm"], advice: "reduce depth or increase bin_depth"}

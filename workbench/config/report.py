@@ -78,7 +78,11 @@ def _describe(error: dict[str, Any], model: type[BaseModel]) -> str:
 
 def problems_from(error: ValidationError, model: type[BaseModel], prefix: KeyPath = ()) -> list[Problem]:
     """One `Problem` per pydantic error of validating ``model``; paths start with ``prefix``."""
-    return [Problem(prefix + tuple(item["loc"]), _describe(item, model)) for item in error.errors()]
+    problems = []
+    for item in error.errors():
+        path = prefix + tuple(item["loc"])
+        problems.append(Problem(path, _describe(item, model)))
+    return problems
 
 
 def format_problem(problem: Problem, source: DesignSource) -> str:
