@@ -3,7 +3,7 @@
     apt-get install -y valgrind
     TI_SKIP_VERSION_CHECK=ON python -m bench.instructions --case box --size 20000
     TI_SKIP_VERSION_CHECK=ON python -m bench.instructions --case drum
-    TI_SKIP_VERSION_CHECK=ON python -m bench.instructions --case box --size 5000 --soil bonds
+    TI_SKIP_VERSION_CHECK=ON python -m bench.instructions --case box --size 5000 --steps 40 --soil linear luding bonds
 
 Timing on a shared VM drifts over minutes, so an A/B comparison of two builds needs interleaved repeats
 and still leaves a few per cent unresolved. An instruction count repeats exactly for the same build and
@@ -12,9 +12,10 @@ or cut memory traffic and leave the count alone, so confirm a gain with interlea
 
 How: the case runs on the serial stepper (one thread) under callgrind with instrumentation off; the
 engine is built, loaded and stepped a few times, then instrumentation is switched on around one
-``Engine.step(n)`` call (``callgrind_control -i on/off``). Two such runs, of SHORT and SHORT + STEPS steps,
-cancel the fixed cost of the switch, so the difference divided by STEPS x particles is what one particle
-costs in one step.
+``Engine.step(SHORT)`` call and, after a dump, around one ``Engine.step(SHORT + STEPS)`` call
+(``callgrind_control -i on/off``, ``--dump``: a dump zeroes the counters). The two segments cancel the
+fixed cost of the switch, so their difference divided by STEPS x particles is what one particle costs in
+one step. Several soils (``--soil linear luding bonds``) share one valgrind process, one engine each.
 """
 from __future__ import annotations
 
@@ -32,11 +33,11 @@ from bench.timing import RESULTS
 SHORT = 10
 
 
-def collected(valgrind_output: str) -> int:
-    """The instruction count callgrind reports at exit ("Collected : N")."""
-    match = re.search(r"Collected\s*:\s*([0-9]+)", valgrind_output)
+def dumped(profile: str) -> int:
+    """The instruction count of one callgrind dump file (its "summary:" or "totals:" line)."""
+    match = re.search(r"^(?:summary|totals):\s*([0-9]+)", profile, re.MULTILINE)
     if match is None:
-        raise RuntimeError("no 'Collected' line in valgrind's output:\n" + valgrind_output[-2000:])
+        raise RuntimeError("no 'summary:' line in the callgrind dump:\n" + profile[:2000])
     return int(match.group(1))
 
 
@@ -44,8 +45,6 @@ SOILS = ("linear", "luding", "bonds")  # the box bed's contacts: the deck's line
 
 
 def _scene(case: str, size: int, soil: str = "linear"):
-    from dataclasses import replace
-
     from bench import cases
 
     if case == "drum":
@@ -53,61 +52,58 @@ def _scene(case: str, size: int, soil: str = "linear"):
 
         return settled_scene()[0]
     from bench.bench_box2d import synthetic_state
+    from bench.bench_soil import soil_scene
 
-    scene = cases.box_scene(synthetic_state(size))
-    if soil == "luding":  # plastic and adhesive: every contact on one of Luding's branches
-        scene.materials = [replace(m, unloading_ratio=3.0, adhesion_ratio=0.5) for m in scene.materials]
-    if soil == "bonds":  # every touching pair of the bed bonded at the second step, far below its strength
-        from kernels.bonds import BondSpec
-
-        r = 0.5 * cases.DIAMETER
-        kn = cases.K_N / cases.DIAMETER**2
-        scene.bonds = BondSpec(at=2 * scene.dt, normal_stiffness=kn, shear_stiffness=kn / 3,
-                               tensile_strength=kn * 0.05 * r, shear_strength=kn * 0.05 * r, gap=1e-3 * r)
-    return scene
+    return soil_scene(cases.box_scene(synthetic_state(size)), soil)
 
 
-def _inner(case: str, size: int, steps: int, clumps: bool = False, peaks: bool = False,
-           soil: str = "linear") -> None:
-    """Runs under callgrind: counts one step(steps) call and prints the particle count."""
+def _inner(case: str, size: int, steps: int, soils: list[str], clumps: bool = False, peaks: bool = False) -> None:
+    """Runs under callgrind: per soil, dumps one step(SHORT) and one step(SHORT + steps) call and prints
+    the particle count."""
     from bench import timing
 
-    scene = _scene(case, size, soil)
-    engine = timing.bench_engine(scene.n_particles, "cpu", "f64", 1, serial=True, lanes=1, clumps=clumps,
-                                 peaks=peaks, normal="luding" if soil == "luding" else "linear",
-                                 bonds=soil == "bonds")
-    engine.load(scene)
-    engine.step(5)
-    engine.counters()  # waits for the launch
-    control = ["callgrind_control", "-i"]
-    subprocess.run([*control, "on", str(os.getpid())], check=True, capture_output=True)
-    engine.step(steps)
-    engine.counters()
-    subprocess.run([*control, "off", str(os.getpid())], check=True, capture_output=True)
-    print(f"particles={scene.n_particles} rebuilds={engine.counters()['rebuilds']}", flush=True)
-    if soil == "bonds":
-        print(engine.counters(), flush=True)
+    control = ["callgrind_control"]
+    for soil in soils:
+        scene = _scene(case, size, soil)
+        engine = timing.bench_engine(scene.n_particles, "cpu", "f64", 1, serial=True, lanes=1, clumps=clumps,
+                                     peaks=peaks, normal="luding" if soil == "luding" else "linear",
+                                     bonds=soil == "bonds")
+        engine.load(scene)
+        engine.step(5)
+        engine.counters()  # waits for the launch
+        for n in (SHORT, SHORT + steps):
+            subprocess.run([*control, "-i", "on", str(os.getpid())], check=True, capture_output=True)
+            engine.step(n)
+            engine.counters()
+            subprocess.run([*control, "-i", "off", str(os.getpid())], check=True, capture_output=True)
+            subprocess.run([*control, f"--dump={soil}-{n}", str(os.getpid())], check=True, capture_output=True)
+        print(f"soil={soil} particles={scene.n_particles} counters={engine.counters()}", flush=True)
 
 
-def count(case: str, size: int, steps: int, clumps: bool = False, peaks: bool = False,
-          soil: str = "linear") -> dict[str, float]:
-    """Instructions per particle-step of `case` (two callgrind runs; see the module docstring)."""
-    totals, particles = [], 0
-    flags = [flag for flag, on in (("--clumps", clumps), ("--peaks", peaks)) if on] + ["--soil", soil]
-    for n in (SHORT, SHORT + steps):
-        with tempfile.TemporaryDirectory() as tmp:
-            out = subprocess.run(
-                ["valgrind", "--tool=callgrind", "--instr-atstart=no", f"--callgrind-out-file={tmp}/cg.out",
-                 sys.executable, "-m", "bench.instructions", "--case", case, "--size", str(size),
-                 "--inner", str(n), *flags],
-                capture_output=True, text=True, check=False, cwd=Path(__file__).resolve().parent.parent)
+def count(case: str, size: int, steps: int, soils: list[str], clumps: bool = False,
+          peaks: bool = False) -> list[dict[str, float]]:
+    """Instructions per particle-step of `case` for each soil (one callgrind run; see the module docstring)."""
+    flags = [flag for flag, on in (("--clumps", clumps), ("--peaks", peaks)) if on] + ["--soil", *soils]
+    with tempfile.TemporaryDirectory() as tmp:
+        out = subprocess.run(
+            ["valgrind", "--tool=callgrind", "--instr-atstart=no", f"--callgrind-out-file={tmp}/cg.out",
+             sys.executable, "-m", "bench.instructions", "--case", case, "--size", str(size),
+             "--inner", str(steps), *flags],
+            capture_output=True, text=True, check=False, cwd=Path(__file__).resolve().parent.parent)
         if out.returncode != 0:
             raise RuntimeError(f"valgrind run failed ({out.returncode}):\n{out.stderr[-2000:]}")
-        totals.append(collected(out.stderr))
-        particles = int(re.search(r"particles=([0-9]+)", out.stdout).group(1))
-    per = (totals[1] - totals[0]) / (steps * particles)
-    return {"case": case, "particles": particles, "steps": steps, "clumps": clumps, "peaks": peaks, "soil": soil,
-            "instructions_per_particle_step": per}
+        dumps = sorted(Path(tmp).glob("cg.out.*"), key=lambda f: int(f.suffix[1:]))
+        totals = [dumped(f.read_text()) for f in dumps]
+    if len(totals) < 2 * len(soils):
+        raise RuntimeError(f"{len(totals)} callgrind dumps for {len(soils)} soils:\n{out.stderr[-2000:]}")
+    results = []
+    for k, soil in enumerate(soils):
+        particles = int(re.search(rf"soil={soil} particles=([0-9]+)", out.stdout).group(1))
+        per = (totals[2 * k + 1] - totals[2 * k]) / (steps * particles)
+        results.append({"case": case, "particles": particles, "steps": steps, "clumps": clumps, "peaks": peaks,
+                        "soil": soil, "instructions_per_particle_step": per})
+    print(out.stdout, end="")
+    return results
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -118,19 +114,20 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--steps", type=int, default=50)
     ap.add_argument("--clumps", action="store_true", help="the engine built for clumps (see bench.timing)")
     ap.add_argument("--peaks", action="store_true", help="with the damage peaks (see bench.timing)")
-    ap.add_argument("--soil", choices=SOILS, default="linear",
-                    help="box: the linear law, Luding's cohesive law, or every touching pair bonded")
+    ap.add_argument("--soil", choices=SOILS, nargs="+", default=["linear"],
+                    help="box: the linear law, Luding's cohesive law, or every touching pair bonded (several: "
+                         "one after the other in one valgrind run)")
     ap.add_argument("--inner", type=int, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.inner is not None:
-        _inner(args.case, args.size, args.inner, args.clumps, args.peaks, args.soil)
+        _inner(args.case, args.size, args.inner, args.soil, args.clumps, args.peaks)
         return
-    result = count(args.case, args.size, args.steps, args.clumps, args.peaks, args.soil)
-    print(f"{result['case']} ({result['particles']} particles): "
-          f"{result['instructions_per_particle_step']:.0f} instructions per particle-step")
     RESULTS.mkdir(exist_ok=True)
-    tag = "" if args.soil == "linear" else f"_{args.soil}"
-    (RESULTS / f"instructions_{args.case}{tag}.json").write_text(json.dumps(result, indent=2) + "\n")
+    for result in count(args.case, args.size, args.steps, args.soil, args.clumps, args.peaks):
+        print(f"{result['case']} ({result['particles']} particles, {result['soil']}): "
+              f"{result['instructions_per_particle_step']:.0f} instructions per particle-step")
+        tag = "" if result["soil"] == "linear" else f"_{result['soil']}"
+        (RESULTS / f"instructions_{args.case}{tag}.json").write_text(json.dumps(result, indent=2) + "\n")
 
 
 if __name__ == "__main__":

@@ -1,8 +1,8 @@
 """The parallel bonds in the step (kernels.bonds): a bonded slot's force, moment and breakage in the pair
 phase, at any gap, and the bonds of pairs that leave the lists at a rebuild (broken by separation).
 
-Compiled in only for an engine with EngineConfig.bonds; ``ForcesMixin._pair_contact`` and
-``StepperMixin._build_particle_list`` call these under ``ti.static(self.bonds)``.
+Compiled in only for an engine with EngineConfig.bonds; ``ForcesMixin._pair_contact`` (its slot:
+``_bonded_pair``) and ``RebuildMixin._rebuild_lists`` call these under ``ti.static(self.bonds)``.
 """
 import taichi as ti
 
@@ -33,49 +33,80 @@ class BondMixin:
             self.bonding.bev_pos[e] = where
 
     @ti.func
-    def _bond_slot(self, cur, a, s, b, v_n, v_t, w_rel, r_a, r_b, dt, step, where):
-        """Slot s of pebble a: its bond's normal force, shear force and moment on a this step (zero if the slot
-        holds no bond or the bond breaks now), its bond history updated."""
-        f_n = 0.0
-        f_s = 0.0
-        m = 0.0
-        if self.contacts.h_bond[cur, a, s] > 0.0:
-            par = self.bonding.bond_param[None]
-            f_n, f_s, m, cause = bonds.force(v_n, v_t, w_rel, dt, r_a, r_b, par[0], par[1], par[2], par[3],
-                                             self.contacts.h_bfn[cur, a, s], self.contacts.h_bfs[cur, a, s], self.contacts.h_bm[cur, a, s],
-                                             self.contacts.h_bsig[cur, a, s], self.contacts.h_btau[cur, a, s])
-            self.contacts.h_bfn[cur, a, s] = f_n
-            self.contacts.h_bfs[cur, a, s] = f_s
-            self.contacts.h_bm[cur, a, s] = m
-            if cause >= 0:
-                self.contacts.h_bond[cur, a, s] = 0.0
-                self._bond_record(step, a, b, cause, where)
+    def _bond_slot(self, cur, a, s, b, v_n, v_t, w_rel, r_a, r_b, dt, step, pa, h_a, n):
+        """Bonded slot s of pebble a: its bond's normal force, shear force and moment on a this step (zero if
+        the bond breaks now), its bond history updated. A broken bond's slot is all zeros, like a slot that
+        never held one, so a slot without a bond needs no stores (``_bonded_pair``)."""
+        par = self.bonding.bond_param[None]
+        f_n, f_s, m, cause = bonds.force(v_n, v_t, w_rel, dt, r_a, r_b, par[0], par[1], par[2], par[3],
+                                         self.contacts.h_bfn[cur, a, s], self.contacts.h_bfs[cur, a, s],
+                                         self.contacts.h_bm[cur, a, s], self.contacts.h_bsig[cur, a, s],
+                                         self.contacts.h_btau[cur, a, s])
+        self.contacts.h_bfn[cur, a, s] = f_n
+        self.contacts.h_bfs[cur, a, s] = f_s
+        self.contacts.h_bm[cur, a, s] = m
+        if cause >= 0:
+            self.contacts.h_bond[cur, a, s] = 0.0
+            self.contacts.h_bsig[cur, a, s] = 0.0
+            self.contacts.h_btau[cur, a, s] = 0.0
+            self._bond_record(step, a, b, cause, pa - h_a * n)
         return f_n, f_s, m
 
     @ti.func
-    def _bond_apart(self, cur, a, s, b, pa, va, wa, dt, step):
-        """A bonded slot whose pebbles do not touch: the bond alone (the contact laws' history is cleared, as
-        for any slot that does not touch). Returns the force on a and the torques on a and b."""
-        self._clear_history(self.contacts.h_on, self.law_history, a, s)
-        ob = self._owner(b)
-        pb = self._pos(b)
-        rad_a = self.pebble.prad[a]
-        rad_b = self.pebble.prad[b]
-        d = pa - pb
-        dist = d.norm()
-        n = d / dist
-        t = ti.Vector([-n[1], n[0]])
-        gap = dist - rad_a - rad_b
-        h_a = rad_a + 0.5 * gap  # the contact plane halfway across the gap (ForcesMixin._pair_contact)
-        h_b = rad_b + 0.5 * gap
-        wb = self.particles.wp[ob]
-        dv = va - self._vel(b)
-        v_t = dv.dot(t) - (h_a * wa + h_b * wb)
-        f_n, f_s, m = self._bond_slot(cur, a, s, b, dv.dot(n), v_t, wa - wb, rad_a, rad_b, dt, step, pa - h_a * n)
-        f_ab = f_n * n + f_s * t
-        torque_a = self._arm_torque(self._arm(pa, self._owner(a)), f_ab, -h_a * f_s) + m
-        torque_b = self._arm_torque(self._arm(pb, ob), -f_ab, -h_b * f_s) - m
-        return f_ab, torque_a, torque_b
+    def _bonded_pair(self, cur, a, s, b, ob, pa, pb, d, dist, overlap, rad_a, rad_b, va, wa, mass_a, inertia_a,
+                     mat_a, arm_a, dt, step):
+        """Slot s of pebble a (partner b of particle ob) in an engine with bonds: the contact laws where the
+        pebbles touch, the bond where the slot holds one, at any gap (``ForcesMixin._pair_contact`` without
+        bonds is the same code less the bond). One set of contact kinematics serves both, and a slot that
+        neither touches nor holds a bond costs one flag read and the laws' history cleared. Returns the force
+        on a, the torques on a and b, |F_n| and the impact energy (``peaks``)."""
+        f_ab = ti.Vector([0.0, 0.0])
+        torque_a = 0.0
+        torque_b = 0.0
+        fn_abs = 0.0
+        energy = 0.0
+        touching = overlap > 0.0 and dist > 0.0
+        bonded = self.contacts.h_bond[cur, a, s] > 0.0
+        if not touching:
+            self._clear_history(self.contacts.h_on, self.law_history, a, s)
+        if touching or (bonded and dist > 0.0):
+            n = d / dist
+            t = ti.Vector([-n[1], n[0]])
+            # the contact plane: h_a from a's centre along -n and h_b from b's along +n (halfway across a gap)
+            h_a = rad_a - 0.5 * overlap
+            h_b = rad_b - 0.5 * overlap
+            wb = self.particles.wp[ob]
+            dv = va - self._vel(b)
+            v_n = dv.dot(n)
+            v_t = dv.dot(t) - (h_a * wa + h_b * wb)
+            f_n = 0.0
+            f_t = 0.0
+            m_roll = 0.0
+            if touching:
+                mass_b = self.particles.mass[ob]
+                inertia_b = self.particles.inertia[ob]
+                m_eff = mass_a * mass_b / (mass_a + mass_b)
+                i_eff = inertia_a * inertia_b / (inertia_a + inertia_b)
+                r_eff = rad_a * rad_b / (rad_a + rad_b)
+                f_n, f_t, m_roll, history = self._contact(
+                    mat_a, self.particles.mat[ob], overlap, v_n, v_t, wa - wb, r_eff, m_eff, i_eff,
+                    [h[cur, a, s] for h in ti.static(self.law_history)], dt)
+                if ti.static(self.peaks):
+                    if self.contacts.h_on[cur, a, s] == 0:
+                        energy = 0.5 * m_eff * v_n * v_n
+                self._store_history(self.contacts.h_on, self.law_history, a, s, 1, history)
+            if bonded:
+                b_n, b_s, b_m = self._bond_slot(cur, a, s, b, v_n, v_t, wa - wb, rad_a, rad_b, dt, step, pa, h_a, n)
+                f_n += b_n
+                f_t += b_s
+                m_roll += b_m
+            if ti.static(self.peaks):
+                if touching:
+                    fn_abs = ti.abs(f_n)
+            f_ab = f_n * n + f_t * t
+            torque_a = self._arm_torque(arm_a, f_ab, -h_a * f_t) + m_roll
+            torque_b = self._arm_torque(self._arm(pb, ob), -f_ab, -h_b * f_t) - m_roll
+        return f_ab, torque_a, torque_b, fn_abs, energy
 
     @ti.func
     def _bonds_left(self, q):

@@ -11,10 +11,12 @@ draws both strengths (mean, sd: a normal law cut at 3 sd and kept positive) from
 ids and the seed, so any thread count and any order of creation give the same bonds.
 
 Its state lives in the pair history (``HISTORY``, fields ``h_bond`` ... beside the laws' values), so it is
-carried across list rebuilds and checkpointed. A bonded slot is evaluated at any gap; a bonded pair whose
-gap grows past the skin leaves the lists and counts as broken by separation (the bond's parameters must
-keep the gap at its strength well below the skin: ``check``). Breaks are counted by cause (``counts``) and
-each one is recorded with its step, pebbles and position (``drain``).
+carried across list rebuilds and checkpointed. A slot without a bond (never made, or broken) holds zeros in
+every bond field, so the pair phase reads one flag for it and stores nothing of the bond; the strengths are
+drawn once, when the bond is made. A bonded slot is evaluated at any gap, from the same contact kinematics
+as the laws; a bonded pair whose gap grows past the skin leaves the lists and counts as broken by separation
+(the bond's parameters must keep the gap at its strength well below the skin: ``check``). Breaks are counted
+by cause (``counts``) and each one is recorded with its step, pebbles and position (``drain``).
 
 Device code is deferred like the laws' (``kernels.laws.base.device``); the host side uses numpy only.
 """
@@ -64,8 +66,8 @@ def check(spec: BondSpec, skin: float) -> list[tuple[str, str]]:
     stretch = sigma_max / spec.normal_stiffness
     if spec.gap + stretch >= SKIN_FRACTION * skin:
         problems.append(("tensile_strength", f"a bond stretches {stretch:g} m before it breaks in tension "
-                         f"(its largest strength, mean + 3 sd, over normal_stiffness), which with the gap must stay below "
-                         f"{SKIN_FRACTION:g} of the skin ({skin:g} m); raise normal_stiffness or lower the "
+                         "(its largest strength, mean + 3 sd, over normal_stiffness), which with the gap must stay "
+                         f"below {SKIN_FRACTION:g} of the skin ({skin:g} m); raise normal_stiffness or lower the "
                          "tensile strength"))
     return problems
 
@@ -140,7 +142,7 @@ def upload(engine, spec: BondSpec | None) -> None:
     """The bond parameters of a scene into ``engine``'s fields (load)."""
     if spec is not None:
         engine.bonding.bond_param[None] = (spec.normal_stiffness, spec.shear_stiffness, spec.radius_multiplier,
-                                   spec.thickness)
+                                           spec.thickness)
 
 
 def counts(engine) -> dict[str, int]:
@@ -156,7 +158,8 @@ def drain(engine) -> dict[str, np.ndarray]:
     steps, ab = engine.bonding.bev_step.to_numpy()[:m], engine.bonding.bev_ids.to_numpy()[:m]
     order = np.lexsort((ab[:, 1], ab[:, 0], steps))
     out = {"step": steps[order], "time": steps[order] * engine.dt, "a": ab[order, 0], "b": ab[order, 1],
-           "cause": engine.bonding.bev_cause.to_numpy()[:m][order], "position": engine.bonding.bev_pos.to_numpy()[:m][order]}
+           "cause": engine.bonding.bev_cause.to_numpy()[:m][order],
+           "position": engine.bonding.bev_pos.to_numpy()[:m][order]}
     engine.bonding.n_bond_events[None] = 0
     return out
 
@@ -164,25 +167,30 @@ def drain(engine) -> dict[str, np.ndarray]:
 # ---------------------------------------------------------------------------------------- device code
 @device
 def geometry(r_a, r_b, radius_multiplier, thickness):
-    """Bond radius, area and second moment of a pair."""
+    """Bond radius and area of a pair (its second moment is I = t (2 R_b)^3 / 12 = A R_b^2 / 3)."""
     r = ti.min(r_a, r_b)
     rb = radius_multiplier * r
     t = thickness if thickness > 0.0 else 2.0 * r
-    return rb, 2.0 * rb * t, t * (2.0 * rb) ** 3 / 12.0
+    return rb, 2.0 * rb * t
 
 
 @device
 def force(v_n, v_t, w_rel, dt, r_a, r_b, kn, ks, radius_multiplier, thickness, fn, fs, m, sig, tau):
     """One step of a bond: its normal force, shear force and moment on a after this step's motion, and the
-    cause it breaks by (-1: intact; 0 tension, 1 shear: then the forces are zero from this step on)."""
-    rb, area, inertia = geometry(r_a, r_b, radius_multiplier, thickness)
-    fn = fn - kn * area * v_n * dt
-    fs = fs - ks * area * v_t * dt
-    m = m - kn * inertia * w_rel * dt
+    cause it breaks by (-1: intact; 0 tension, 1 shear: then the forces are zero from this step on).
+
+    The strengths are compared as forces, free of divisions: the tensile stress -F_n/A + |M| R_b/I reaches
+    sigma_c where -F_n + 3 |M| / R_b reaches sigma_c A (R_b A / I = 3 / R_b), the shear stress where |F_s|
+    reaches tau_c A."""
+    rb, area = geometry(r_a, r_b, radius_multiplier, thickness)
+    ka = kn * area * dt
+    fn = fn - ka * v_n
+    fs = fs - ks * area * dt * v_t
+    m = m - ka * rb * rb * (1.0 / 3.0) * w_rel
     cause = -1
-    if -fn / area + ti.abs(m) * rb / inertia >= sig:
+    if 3.0 * ti.abs(m) / rb - fn >= sig * area:
         cause = 0
-    elif ti.abs(fs) / area >= tau:
+    elif ti.abs(fs) >= tau * area:
         cause = 1
     if cause >= 0:
         fn = 0.0

@@ -61,14 +61,12 @@ class ForcesMixin:
             d = pa - pb
             dist = d.norm()
             overlap = rad_a + rad_b - dist
-            if overlap <= 0.0 or dist <= 0.0:
-                if ti.static(self.bonds):  # a bond acts at any gap (kernels.bond_forces)
-                    if self.contacts.h_bond[cur, a, s] > 0.0 and dist > 0.0:
-                        f_ab, torque_a, torque_b = self._bond_apart(cur, a, s, b, pa, va, wa, dt, step_next - 1)
-                    else:
-                        self._clear_history(self.contacts.h_on, self.pair_history, a, s)
-                else:
-                    self._clear_history(self.contacts.h_on, self.pair_history, a, s)
+            if ti.static(self.bonds):  # the laws and a bond, which acts at any gap (kernels.bond_forces)
+                f_ab, torque_a, torque_b, fn_abs, energy = self._bonded_pair(
+                    cur, a, s, b, ob, pa, pb, d, dist, overlap, rad_a, rad_b, va, wa, mass_a, inertia_a, mat_a,
+                    arm_a, dt, step_next - 1)
+            elif overlap <= 0.0 or dist <= 0.0:
+                self._clear_history(self.contacts.h_on, self.pair_history, a, s)
             else:
                 n = d / dist
                 t = ti.Vector([-n[1], n[0]])
@@ -89,12 +87,6 @@ class ForcesMixin:
                 f_n, f_t, m_roll, history = self._contact(
                     mat_a, self.particles.mat[ob], overlap, v_n, v_t, wa - wb, r_eff, m_eff, i_eff,
                     [h[cur, a, s] for h in ti.static(self.law_history)], dt)
-                if ti.static(self.bonds):
-                    b_n, b_s, b_m = self._bond_slot(cur, a, s, b, v_n, v_t, wa - wb, rad_a, rad_b, dt, step_next - 1,
-                                                    pa - h_a * n)
-                    f_n += b_n
-                    f_t += b_s
-                    m_roll += b_m
                 if ti.static(self.peaks):
                     if self.contacts.h_on[cur, a, s] == 0:
                         energy = 0.5 * m_eff * v_n * v_n

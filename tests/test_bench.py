@@ -201,10 +201,11 @@ def test_meter_bench_times_the_cpu_steppers_of_the_default_design():
         assert r["simulated_s"] == pytest.approx(2 * frame, abs=r["dt"]) and 0.0 < r["engine_share"] <= 1.0
 
 
-def test_instruction_counts_are_read_from_valgrinds_report():
-    from bench.instructions import collected
+def test_instruction_counts_are_read_from_a_callgrind_dump():
+    from bench.instructions import dumped
 
-    report = "==9== Events    : Ir\n==9== Collected : 14283581\n==9==\n==9== I   refs:      14,283,581\n"
-    assert collected(report) == 14283581
-    with pytest.raises(RuntimeError, match="Collected"):
-        collected("valgrind: command not found\n")
+    dump = "# callgrind format\nversion: 1\ndesc: Trigger: bonds-10\nevents: Ir\nsummary: 14283581\n\nfn=(1) x\n1 3\n"
+    assert dumped(dump) == 14283581
+    assert dumped(dump.replace("summary:", "totals:")) == 14283581
+    with pytest.raises(RuntimeError, match="summary"):
+        dumped("valgrind: command not found\n")
