@@ -34,7 +34,7 @@ class EngineConfig:
     bonds: bool = False  # parallel bonds (kernels.bonds): their history in the pair lists, their forces
 
     def __post_init__(self) -> None:
-        self.laws  # unknown law names raise kernels.laws.LawError (a ValueError)
+        _ = self.laws  # unknown law names raise kernels.laws.LawError (a ValueError)
         if self.lanes < 1 or (self.lanes > 1 and not self.serial):
             raise ValueError(f"lanes={self.lanes}: lanes are the threads of the single-launch stepper, so "
                              "use lanes >= 1, and lanes > 1 only with serial=True")

@@ -25,8 +25,8 @@ class ContactMixin:
         k_t = normal[1]
         tangential = self._tangential_contact(v_t, k_t, normal[2], f_n, dt,
                                               *[self.contacts.pair[ma, mb, c] for c in cols_t], *history[:nt])
-        rolling = self._rolling_contact(w_rel, k_t, r_eff, i_eff, f_n, dt, *[self.contacts.pair[ma, mb, c] for c in cols_r],
-                                        *history[nt:nt + nr])
+        rolling = self._rolling_contact(w_rel, k_t, r_eff, i_eff, f_n, dt,
+                                        *[self.contacts.pair[ma, mb, c] for c in cols_r], *history[nt:nt + nr])
         return f_n, tangential[0], rolling[0], tangential[1:] + rolling[1:] + normal[3:]  # (no `*` in a tuple)
 
     @ti.func

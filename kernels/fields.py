@@ -279,5 +279,6 @@ STATE_FIELDS = (
 def state_fields(cfg: EngineConfig) -> tuple[str, ...]:
     """The state fields of an engine built with ``cfg``: a disk engine's pebble poses are its particles'
     (ForcesMixin._pos), so ppos and pvel are not its state."""
-    names = STATE_FIELDS + history_fields(cfg, "h") + history_fields(cfg, "hw") + (("bond_counts",) if cfg.bonds else ())
+    names = (STATE_FIELDS + history_fields(cfg, "h") + history_fields(cfg, "hw")
+             + (("bond_counts",) if cfg.bonds else ()))
     return tuple(name for name in names if cfg.clumps or name not in ("ppos", "pvel"))

@@ -310,7 +310,8 @@ class ForcesMixin:
             v_t = v_rel.dot(t)
             m_eff = self.particles.mass[o]
             f_n, f_t, m_roll, history = self._contact(
-                self.particles.mat[o], self.bounds.bmat[b], overlap, v_n, v_t, self.particles.wp[o] - self.bounds.bomega[b], rad, m_eff,
+                self.particles.mat[o], self.bounds.bmat[b], overlap, v_n, v_t,
+                self.particles.wp[o] - self.bounds.bomega[b], rad, m_eff,
                 self.particles.inertia[o], [h[cur, q, s] for h in ti.static(self.wall_history)], dt)
             if self.contacts.hw_on[cur, q, s] == 0:
                 e_imp = 0.5 * m_eff * v_n * v_n
@@ -334,14 +335,16 @@ class ForcesMixin:
         """Body loads and wear of reduction chunk c: its pebbles' wall contacts, summed in index order (the
         pebbles without wall candidates add nothing, so ``wall_ids`` skips them)."""
         cur = self.contacts.current[None]
-        for j in range(self.contacts.chunk_first[c], self.contacts.chunk_first[c + 1]):  # its pebbles with wall candidates
+        # its pebbles with wall candidates
+        for j in range(self.contacts.chunk_first[c], self.contacts.chunk_first[c + 1]):
             q = self.contacts.wall_ids[j]
             for s in range(self.contacts.wcount[cur, q]):
                 if self.contacts.hw_on[cur, q, s]:
                     k = self.contacts.wlist[cur, q, s]
                     b = self.bounds.pbody[k]
                     self.sensors.acc_impulse[c, b] = self.sensors.acc_impulse[c, b] + dt * self.contacts.wl_force[q, s]
-                    self.sensors.acc_angular_impulse[c, b] = self.sensors.acc_angular_impulse[c, b] + dt * self.contacts.wl_torque[q, s]
+                    self.sensors.acc_angular_impulse[c, b] = (self.sensors.acc_angular_impulse[c, b]
+                                                              + dt * self.contacts.wl_torque[q, s])
                     self.sensors.acc_work[c, b] = self.sensors.acc_work[c, b] + dt * self.contacts.wl_power[q, s]
                     self.sensors.acc_wear[c, k] = self.sensors.acc_wear[c, k] + self.contacts.wl_wear[q, s]
                     self.sensors.acc_impact[c, k] = self.sensors.acc_impact[c, k] + self.contacts.wl_impact[q, s]

@@ -53,7 +53,8 @@ class ReadbackMixin:
             owner = self.pebble.owner.to_numpy()[:p]
             np.maximum.at(radius, owner, prad + np.linalg.norm(offs, axis=1))
             self._static_arrays = {"n": n, "p": p, "radius": radius, "mass": self.particles.mass.to_numpy()[:n],
-                                   "inertia": self.particles.inertia.to_numpy()[:n], "material": self.particles.mat.to_numpy()[:n],
+                                   "inertia": self.particles.inertia.to_numpy()[:n],
+                                   "material": self.particles.mat.to_numpy()[:n],
                                    "pebble_radius": prad, "owner": owner}
         return self._static_arrays
 
@@ -92,7 +93,8 @@ class ReadbackMixin:
         steps, ids = self.sensors.ev_step.to_numpy()[:m], self.sensors.ev_id.to_numpy()[:m]
         order = np.lexsort((ids, steps))
         out = {"step": steps[order], "time": steps[order] * self.dt, "id": ids[order],
-               "position": self.sensors.ev_pos.to_numpy()[:m][order], "velocity": self.sensors.ev_vel.to_numpy()[:m][order]}
+               "position": self.sensors.ev_pos.to_numpy()[:m][order],
+               "velocity": self.sensors.ev_vel.to_numpy()[:m][order]}
         self.sensors.n_events[None] = 0
         return out
 

@@ -76,7 +76,8 @@ class RebuildMixin:
             self.contacts.pmode[q] = 0
             self.contacts.p_acc[q] = self._no_load()
             if ti.static(scatter):
-                if self.contacts.rcount[q] == 0 or ti.raw_div(self.contacts.rlist[q, 0], self.contacts.nlist.shape[2]) >= lo:
+                if (self.contacts.rcount[q] == 0
+                        or ti.raw_div(self.contacts.rlist[q, 0], self.contacts.nlist.shape[2]) >= lo):
                     self.contacts.pmode[q] = 1
         self._sync(lane, lanes, sync)
         self._index_wall_pebbles(1 - self.contacts.current[None], lane, lanes, sync)

@@ -7,5 +7,5 @@ import taichi as ti
 def copy_fields(pairs: ti.template()):
     """Copy each pair's first field into its second (fields of equal shape)."""
     for k in ti.static(range(len(pairs))):
-        for I in ti.grouped(pairs[k][0]):
-            pairs[k][1][I] = pairs[k][0][I]
+        for idx in ti.grouped(pairs[k][0]):
+            pairs[k][1][idx] = pairs[k][0][idx]

@@ -176,7 +176,8 @@ class StepperMixin(BodiesMixin, ContactMixin, LanesMixin, RebuildMixin, Readback
             if ti.static(self.clumps):
                 c, s = 1.0, 0.0
                 q0 = self.particles.first_pebble[i]
-                if self.particles.n_pebble[i] > 1 or self.pebble.offset[q0][0] != 0.0 or self.pebble.offset[q0][1] != 0.0:
+                if (self.particles.n_pebble[i] > 1 or self.pebble.offset[q0][0] != 0.0
+                        or self.pebble.offset[q0][1] != 0.0):
                     c, s = ti.cos(theta), ti.sin(theta)  # a clump (a disk needs no pose)
                 for q in range(q0, q0 + self.particles.n_pebble[i]):
                     arm = geometry.rotate(self.pebble.offset[q], c, s)
@@ -259,7 +260,8 @@ class StepperMixin(BodiesMixin, ContactMixin, LanesMixin, RebuildMixin, Readback
                 tq = 0.0
                 peak = 0.0
                 energy = 0.0
-                for q in range(self.particles.first_pebble[i], self.particles.first_pebble[i] + self.particles.n_pebble[i]):
+                for q in range(self.particles.first_pebble[i],
+                               self.particles.first_pebble[i] + self.particles.n_pebble[i]):
                     pf, pt, pmax, pe = self._pebble_load(q, scatter)
                     f += pf
                     tq += pt
@@ -288,5 +290,6 @@ class StepperMixin(BodiesMixin, ContactMixin, LanesMixin, RebuildMixin, Readback
         if ti.static(self.peaks):
             self.particles.peak_force[i] = common.larger(self.particles.peak_force[i], peak)
             self.particles.peak_energy[i] = common.larger(self.particles.peak_energy[i], energy)
-        self.particles.v[i] = self.particles.v[i] + 0.5 * dt * f * self.particles.inv_mass[i]  # (no `+=`: see _drift_particle)
+        # (no `+=`: see _drift_particle)
+        self.particles.v[i] = self.particles.v[i] + 0.5 * dt * f * self.particles.inv_mass[i]
         self.particles.w[i] = self.particles.w[i] + 0.5 * dt * tq * self.particles.inv_inertia[i]

@@ -148,6 +148,10 @@ def build(kind: np.ndarray, data: np.ndarray, body: np.ndarray, bodies: int, rea
         dims[b, :2] = nx, ny
         used_cells += nx * ny
         used_entries += len(pid)
-    cat = (lambda parts: np.concatenate(parts) if parts else np.zeros(0, np.int64))
-    return {"origin": origin, "h": size, "dims": dims.astype(np.int32), "start": cat(starts).astype(np.int32),
-            "count": cat(counts).astype(np.int32), "ids": cat(lists).astype(np.int32), "primitives": k}
+    return {"origin": origin, "h": size, "dims": dims.astype(np.int32), "start": _cat(starts).astype(np.int32),
+            "count": _cat(counts).astype(np.int32), "ids": _cat(lists).astype(np.int32), "primitives": k}
+
+
+def _cat(parts: list) -> np.ndarray:
+    """The parts joined, or an empty index array when there are none."""
+    return np.concatenate(parts) if parts else np.zeros(0, np.int64)

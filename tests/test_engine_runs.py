@@ -80,7 +80,8 @@ def test_rewinding_to_a_checkpoint_on_two_lanes_is_bit_identical():
                        **world(gravity=(0.0, -9.81)))
     eng = engine("linear", "spring", lanes=2)
     eng.load(scene)
-    eng.lanes.barrier[BAR_PATIENCE] = 2**31 - 1  # two lanes throughout, however busy the host (the modes checked are theirs)
+    # two lanes throughout, however busy the host (the modes checked are theirs)
+    eng.lanes.barrier[BAR_PATIENCE] = 2**31 - 1
     eng.step(300)
     saved = eng.save_state()
     eng.step(600)

@@ -21,7 +21,8 @@ def _energy(eng, k_pp, k_wall, box):
     ov = np.triu(np.maximum(r[:, None] + r[None, :] - d, 0.0), 1)
     pe = 0.5 * k_pp * np.sum(ov**2)
     for lo, hi, axis in ((box[0], box[2], 0), (box[1], box[3], 1)):
-        pe += 0.5 * k_wall * np.sum(np.maximum(r - (x[:, axis] - lo), 0) ** 2 + np.maximum(r - (hi - x[:, axis]), 0) ** 2)
+        low_side, high_side = np.maximum(r - (x[:, axis] - lo), 0), np.maximum(r - (hi - x[:, axis]), 0)
+        pe += 0.5 * k_wall * np.sum(low_side ** 2 + high_side ** 2)
     return ke + pe
 
 

@@ -42,7 +42,8 @@ def test_every_fourth_seed_missing_gives_the_miss_index():
     result = metering_indices(DT * k[k % 4 != 0], V, X_REF)
     n = result.n_spacings
     misses = np.sum(np.diff(k[k % 4 != 0]) == 2)
-    assert result.miss_index == pytest.approx(100.0 * misses / n) and result.miss_index == pytest.approx(100 / 3, abs=0.2)
+    assert result.miss_index == pytest.approx(100.0 * misses / n)
+    assert result.miss_index == pytest.approx(100 / 3, abs=0.2)
     assert result.multiple_index == 0.0
     assert result.qualified_index == pytest.approx(100.0 - result.miss_index)
 

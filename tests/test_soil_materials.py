@@ -27,7 +27,8 @@ def test_soil_entries_are_sourced_sized_and_practical(name):
 def test_moist_clay_loam_is_more_frictional_than_dry():
     dry, moist = get_material("clay_loam_dry"), get_material("clay_loam_moist")
     assert moist.friction > dry.friction and moist.rolling_friction > dry.rolling_friction
-    assert material_info("clay_loam_moist")["angle_of_repose_deg"] > material_info("clay_loam_dry")["angle_of_repose_deg"]
+    repose = {name: material_info(name)["angle_of_repose_deg"] for name in ("clay_loam_moist", "clay_loam_dry")}
+    assert repose["clay_loam_moist"] > repose["clay_loam_dry"]
 
 
 @pytest.mark.parametrize("soil", SOILS)

@@ -166,8 +166,8 @@ def lists_over_steps(eng, scene, all_primitives: int, launches: int, steps: int)
     for _ in range(launches):
         eng.step(steps)
         cur = int(eng.contacts.current[None])
-        seen.append((int(eng.contacts.n_rebuilds[None]), eng.contacts.wcount.to_numpy()[cur], eng.contacts.wlist.to_numpy()[cur],
-                     eng.contacts.hw_ft.to_numpy()[cur]))
+        seen.append((int(eng.contacts.n_rebuilds[None]), eng.contacts.wcount.to_numpy()[cur],
+                     eng.contacts.wlist.to_numpy()[cur], eng.contacts.hw_ft.to_numpy()[cur]))
     state = eng.save_state()
     return seen, state
 
@@ -214,8 +214,8 @@ def test_wall_slot_overflow_reports_the_same_count_through_the_grids():
             for _ in range(200):
                 eng.step(20)
         cur = int(eng.contacts.current[None])
-        seen.append((eng.step_count, int(eng.contacts.overflow_walls[None]), str(err.value), eng.contacts.wcount.to_numpy()[cur],
-                     eng.contacts.wlist.to_numpy()[cur]))
+        seen.append((eng.step_count, int(eng.contacts.overflow_walls[None]), str(err.value),
+                     eng.contacts.wcount.to_numpy()[cur], eng.contacts.wlist.to_numpy()[cur]))
     (s0, o0, m0, c0, l0), (s1, o1, m1, c1, l1) = seen
     assert (s0, o0, m0) == (s1, o1, m1) and o0 > 2
     np.testing.assert_array_equal(c0, c1)

@@ -14,15 +14,18 @@ DAMAGE_FORCE = Param("damage_force", "force", "N", "peak contact force above whi
                      float("inf"), low=0.0, infinite=True)
 COMMON = (DENSITY, DAMAGE_FORCE)
 
-STIFFNESS = Param("stiffness", "stiffness", "N/m", "normal spring k_n of the linear and hysteretic laws, the loading k1 of luding", 1e4, low=0.0)
+STIFFNESS = Param("stiffness", "stiffness", "N/m",
+                  "normal spring k_n of the linear and hysteretic laws, the loading k1 of luding", 1e4, low=0.0)
 YOUNGS_MODULUS = Param("youngs_modulus", "pressure", "Pa", "Young's modulus (Hertz-Mindlin)", 1e7, low=0.0)
-POISSON_RATIO = Param("poisson_ratio", "dimensionless", "-", "Poisson's ratio (Hertz-Mindlin; k_t/k_n when given as poisson)",
-                      0.3, low=-1.0, high=0.5)
+POISSON_RATIO = Param("poisson_ratio", "dimensionless", "-",
+                      "Poisson's ratio (Hertz-Mindlin; k_t/k_n when given as poisson)", 0.3, low=-1.0, high=0.5)
 RESTITUTION = Param("restitution", "dimensionless", "-", "coefficient of restitution e of a binary impact", 0.5,
                     low=0.0, high=1.0, high_open=False)
-FRICTION = Param("friction", "dimensionless", "-", "sliding (Coulomb) friction coefficient mu", 0.5, low=0.0, low_open=False)
-ROLLING_FRICTION = Param("rolling_friction", "dimensionless", "-", "rolling friction coefficient mu_r (times the effective "
-                         "radius: a torque arm)", 0.0, low=0.0, low_open=False)
+FRICTION = Param("friction", "dimensionless", "-", "sliding (Coulomb) friction coefficient mu", 0.5,
+                 low=0.0, low_open=False)
+ROLLING_FRICTION = Param("rolling_friction", "dimensionless", "-",
+                         "rolling friction coefficient mu_r (times the effective radius: a torque arm)", 0.0,
+                         low=0.0, low_open=False)
 
 UNLOADING_RATIO = Param("unloading_ratio", "dimensionless", "-", "k2/k1 of the luding law: unloading over loading "
                         "stiffness (1: elastic)", 1.0, low=1.0, low_open=False, high=1e3, high_open=False)

@@ -2,8 +2,8 @@
 from workbench.analysis.loads import torque_power_stats, wear_summary
 from workbench.analysis.regions import region_count, region_count_stats
 from workbench.analysis.metering import (
-    CV_LABEL, GBT_LABEL, ISO_LABEL, STALL_FACTOR, MeteringResult, RunningIndices, Stall, cell_fill_stats, cell_passage_times,
-    damage_rate, metering_indices, theoretical_spacing, wilson_interval,
+    CV_LABEL, GBT_LABEL, ISO_LABEL, STALL_FACTOR, MeteringResult, RunningIndices, Stall, cell_fill_stats,
+    cell_passage_times, damage_rate, metering_indices, theoretical_spacing, wilson_interval,
 )
 
 __all__ = [

@@ -70,7 +70,8 @@ def wear_summary(wear_per_primitive: np.ndarray, prim_body: np.ndarray, body_nam
     return {
         "total": total,
         "bodies": bodies,
-        "hotspot": None if top is None else {"body": body_names[owner[top]], "primitive": top, "wear": float(wear[top])},
+        "hotspot": (None if top is None
+                    else {"body": body_names[owner[top]], "primitive": top, "wear": float(wear[top])}),
     }
 
 

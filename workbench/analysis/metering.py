@@ -309,5 +309,6 @@ def damage_rate(peak_force: np.ndarray, threshold: float) -> float:
     return 100.0 * float(np.sum(forces > threshold)) / len(forces)
 
 
-__all__ = ["CV_LABEL", "GBT_LABEL", "ISO_LABEL", "MeteringResult", "RunningIndices", "STALL_FACTOR", "Stall", "cell_fill_stats", "cell_passage_times", "damage_rate",
-           "metering_indices", "theoretical_spacing", "wilson_interval"]
+__all__ = ["CV_LABEL", "GBT_LABEL", "ISO_LABEL", "MeteringResult", "RunningIndices", "STALL_FACTOR", "Stall",
+           "cell_fill_stats", "cell_passage_times", "damage_rate", "metering_indices", "theoretical_spacing",
+           "wilson_interval"]

@@ -14,8 +14,9 @@ from typing import Any, Literal, Optional
 from pydantic import Field, create_model, field_validator, model_validator
 
 from workbench.config.bonds import BondsSection
-from workbench.config.fields import (Box, Polygon, Section, choice, convert_choice, convert_quantity, converted, quantity,
-                                     vector)
+from workbench.config.fields import (
+    Box, Polygon, Section, choice, convert_choice, convert_quantity, converted, quantity, vector,
+)
 from workbench.geometry import Motion
 
 Length = quantity("length")
