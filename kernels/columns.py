@@ -24,3 +24,6 @@ MOTION = Columns("cx", "cy", "omega", "ramp_time", "vx", "vy", "ampx", "ampy", "
 CONTACT_OUT = Columns("fx", "fy", "torque_a", "torque_b", "fn", "energy")
 # a pebble's load sum (p_acc, w_out): force, torque, and with peaks the largest |F_n| and impact energy
 LOAD = Columns("fx", "fy", "torque", "fn", "energy")
+# one particle's row of the state read-back (Engine.state): position, velocity, angle, spin, the alive and
+# released flags (1.0/0.0) and the peak contact force and impact energy so far
+STATE = Columns("x", "y", "vx", "vy", "theta", "omega", "alive", "released", "peak_force", "peak_energy")

@@ -281,7 +281,7 @@ class Engine(StepperMixin, ForcesMixin, WallSearchMixin, BondMixin):
 
     def _launch_lanes(self, steps: int) -> int:
         """One launch of the lanes stepper on as many lanes as ``lane_choice`` gives it; returns the steps it
-        ran (fewer than ``steps`` when a lane spun too long at the barriers, see StepperMixin._step_lanes)."""
+        ran (fewer than ``steps`` when a lane spun too long at the barriers, see LanesMixin._step_lanes)."""
         lanes, steps = self.lane_choice.next(steps)
         if lanes > 1 and self.modes_for not in (0, lanes):
             self._set_lane_modes(lanes)  # the lists were built for another lane count (see _set_lane_modes)

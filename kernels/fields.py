@@ -13,7 +13,7 @@ from kernels.bonds import HISTORY as BOND_HISTORY
 from kernels.config import CapacityError, EngineConfig  # noqa: F401  (re-exported)
 
 
-# word indices into the barrier field of the lanes stepper (stepper._step_lanes), 16 words (64 bytes) apart
+# word indices into the barrier field of the lanes stepper (lanes._step_lanes), 16 words (64 bytes) apart
 # where different lanes write them: the spin limit, the patience and the allowance per step (read-only while
 # stepping); generation, abort flag and stop request; arrival count; each lane's polls at the barriers
 BAR_LIMIT, BAR_PATIENCE, BAR_ALLOWANCE = 1, 2, 3

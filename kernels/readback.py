@@ -6,6 +6,7 @@ import numpy as np
 import taichi as ti
 
 from kernels import bonds
+from kernels.columns import STATE
 from kernels.shadow import copy_fields
 
 if TYPE_CHECKING:  # (the engine imports this module)
@@ -13,7 +14,6 @@ if TYPE_CHECKING:  # (the engine imports this module)
     from kernels.engine import Engine
 
 
-STATE_COLUMNS = 10  # Engine.state read-back: x (2), v (2), theta, w, alive, released, peak force, peak energy
 
 
 @ti.data_oriented
@@ -23,14 +23,14 @@ class ReadbackMixin:
     def _export_particles(self, n: ti.i32, out: ti.types.ndarray(ndim=2)):  # out: the engine's precision
         for i in range(n):
             for d in ti.static(range(2)):
-                out[i, d] = self.particles.x[i][d]
-                out[i, 2 + d] = self.particles.v[i][d]
-            out[i, 4] = self.particles.theta[i]
-            out[i, 5] = self.particles.w[i]
-            out[i, 6] = self.particles.alive[i]
-            out[i, 7] = self.particles.released[i]
-            out[i, 8] = self.particles.peak_force[i]
-            out[i, 9] = self.particles.peak_energy[i]
+                out[i, STATE.x + d] = self.particles.x[i][d]
+                out[i, STATE.vx + d] = self.particles.v[i][d]
+            out[i, STATE.theta] = self.particles.theta[i]
+            out[i, STATE.omega] = self.particles.w[i]
+            out[i, STATE.alive] = self.particles.alive[i]
+            out[i, STATE.released] = self.particles.released[i]
+            out[i, STATE.peak_force] = self.particles.peak_force[i]
+            out[i, STATE.peak_energy] = self.particles.peak_energy[i]
 
     @ti.kernel
     def _export_pebbles(self, p: ti.i32, out: ti.types.ndarray(ndim=2)):
@@ -61,15 +61,16 @@ class ReadbackMixin:
     def state(self) -> dict[str, np.ndarray]:
         static = self._static()
         n = static["n"]
-        out = np.empty((max(n, 1), STATE_COLUMNS), dtype=self._float)
+        out = np.empty((max(n, 1), len(STATE)), dtype=self._float)
         if n:
             self._export_particles(n, out)
         out = out[:n]
         return {
-            "position": out[:, 0:2].copy(), "velocity": out[:, 2:4].copy(),
-            "angle": out[:, 4].copy(), "angular_velocity": out[:, 5].copy(),
-            "radius": static["radius"].copy(), "alive": out[:, 6] != 0.0, "released": out[:, 7] != 0.0,
-            "peak_force": out[:, 8].copy(), "peak_energy": out[:, 9].copy(),
+            "position": out[:, STATE.x:STATE.y + 1].copy(), "velocity": out[:, STATE.vx:STATE.vy + 1].copy(),
+            "angle": out[:, STATE.theta].copy(), "angular_velocity": out[:, STATE.omega].copy(),
+            "radius": static["radius"].copy(), "alive": out[:, STATE.alive] != 0.0,
+            "released": out[:, STATE.released] != 0.0,
+            "peak_force": out[:, STATE.peak_force].copy(), "peak_energy": out[:, STATE.peak_energy].copy(),
             "mass": static["mass"].copy(), "inertia": static["inertia"].copy(),
             "material": static["material"].copy(),
         }

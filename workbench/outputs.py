@@ -50,6 +50,14 @@ class Writer:
         """The run failed before `finish`: drop what is half written."""
 
 
+class EndWriter(Writer):
+    """A writer that reads the finished simulation ``sim`` once, at `finish`, into ``folder``."""
+
+    def __init__(self, folder: Path, sim):
+        super().__init__()
+        self.folder, self.sim = Path(folder), sim
+
+
 # ------------------------------------------------------------------------------------------- live writers
 
 
@@ -214,15 +222,11 @@ def replay(folder: Path, info, sensors, writers: list[Writer]) -> dict[str, list
 # ----------------------------------------------------------------------------------------- record writers
 
 
-class TimeSeries(Writer):
+class TimeSeries(EndWriter):
     """``timeseries.csv``: one row per snapshot interval (torque, power, speed per moving body, sensor
     counts); none for a run too short to have a row."""
 
     name = "timeseries"
-
-    def __init__(self, folder: Path, sim):
-        super().__init__()
-        self.folder, self.sim = Path(folder), sim
 
     def finish(self) -> list[str]:
         rows = self.sim.sensors.rows
@@ -236,14 +240,10 @@ class TimeSeries(Writer):
         return ["timeseries.csv"]
 
 
-class Releases(Writer):
+class Releases(EndWriter):
     """``releases.csv``: every seed that crossed the release line (time, seed, x, vx, vy)."""
 
     name = "releases"
-
-    def __init__(self, folder: Path, sim):
-        super().__init__()
-        self.folder, self.sim = Path(folder), sim
 
     def finish(self) -> list[str]:
         buf = io.StringIO()
@@ -254,14 +254,10 @@ class Releases(Writer):
         return ["releases.csv"]
 
 
-class FinalState(Writer):
+class FinalState(EndWriter):
     """``state_final.npz``: the particles at the end of the run, full precision."""
 
     name = "state"
-
-    def __init__(self, folder: Path, sim):
-        super().__init__()
-        self.folder, self.sim = Path(folder), sim
 
     def finish(self) -> list[str]:
         st = self.sim.engine.state()
