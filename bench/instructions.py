@@ -34,10 +34,11 @@ SHORT = 10
 
 
 def dumped(profile: str) -> int:
-    """The instruction count of one callgrind dump file (its "summary:" or "totals:" line)."""
-    match = re.search(r"^(?:summary|totals):\s*([0-9]+)", profile, re.MULTILINE)
+    """The instruction count of one callgrind dump file: its "totals:" line (a dump that
+    ``callgrind_control --dump`` requests has a "summary:" line of 0 before it)."""
+    match = re.search(r"^totals:\s*([0-9]+)", profile, re.MULTILINE)
     if match is None:
-        raise RuntimeError("no 'summary:' line in the callgrind dump:\n" + profile[:2000])
+        raise RuntimeError("no 'totals:' line in the callgrind dump:\n" + profile[:2000])
     return int(match.group(1))
 
 

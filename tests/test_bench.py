@@ -204,8 +204,9 @@ def test_meter_bench_times_the_cpu_steppers_of_the_default_design():
 def test_instruction_counts_are_read_from_a_callgrind_dump():
     from bench.instructions import dumped
 
-    dump = "# callgrind format\nversion: 1\ndesc: Trigger: bonds-10\nevents: Ir\nsummary: 14283581\n\nfn=(1) x\n1 3\n"
-    assert dumped(dump) == 14283581
-    assert dumped(dump.replace("summary:", "totals:")) == 14283581
-    with pytest.raises(RuntimeError, match="summary"):
+    # the head and tail of a dump that callgrind_control --dump requested: its summary line reads 0
+    dump = ("# callgrind format\nversion: 1\ndesc: Trigger: dump bonds-10\nevents: Ir\nsummary: 0\n\n"
+            "fn=(1) x\n1 3\n\ntotals: 34949755\n")
+    assert dumped(dump) == 34949755
+    with pytest.raises(RuntimeError, match="totals"):
         dumped("valgrind: command not found\n")
