@@ -5,6 +5,7 @@ import pytest
 
 
 @pytest.mark.heavy
+@pytest.mark.timeout(900)  # three engines to compile, cold
 def test_soil_bench_times_the_three_soils_on_one_settled_bin(tmp_path):
     from bench import bench_soil
 
