@@ -1,8 +1,9 @@
 # Optimise the cells of a poor cell wheel (cell_wheel_start.yaml: oversized cells, many doubles) for the
 # qualified index under the DB32/T 1023-class thresholds (multiple and miss <= 8 %, damage <= 1.5 %).
 # Run with: workbench optimise designs/optimise/cell_wheel.yaml [--workers 2 | --scheduler tcp://HOST:8786]
-# Each trial is 2 replicates (two random fills) of 6 s simulated (5 s after the transient: 15-30 spacings
-# at 30 rpm with 6-12 cells); the best design is confirmed on a 10 s run with a fresh random fill.
+# Each trial is 2 replicates (two random fills) of 3 s simulated (2 s after the transient: 6-12 spacings
+# each at 30 rpm with 6-12 cells), short enough for 40 trials in about an hour on two CPU cores; the
+# indices of such short runs are coarse, so the best design is confirmed on a 10 s run with a fresh fill.
 name: cell_wheel
 description: cell length, depth and count of a 60 mm maize cell wheel at 30 rpm, for the qualified index
 design: cell_wheel_start.yaml
@@ -20,5 +21,5 @@ constraints:
 replicates: 2
 trials: 40
 seed: 0
-set: [run.duration=6s, output.video=false, run.checkpoint_interval=null]
+set: [run.duration=3s, output.video=false, run.checkpoint_interval=null]
 confirm: {duration: 10 s}
