@@ -38,3 +38,14 @@ def fake_run(design, folder, video=False, force=False, quiet=True, progress=Fals
                "random_seed": design.run.random_seed}
     (folder / "metrics.json").write_text(json.dumps(metrics), encoding="utf-8")
     return FakeResult(folder, metrics)
+
+
+def fake_run_with_web_check(design, folder, video=False, force=False, quiet=True, progress=False):
+    """`fake_run`, but the design checks reject long cells on many cells (no web left between them), as the
+    cell-wheel generator does; the best cell (11 mm) is valid on 11 cells and not on 12."""
+    from workbench.errors import UserError
+
+    p = design.part.parameters
+    if p["cell_length"] * 1000 * p["cell_count"] > 125.0:
+        raise UserError(f"{folder}: cells leave no material between them; reduce cell_count or cell_length")
+    return fake_run(design, folder, video, force, quiet, progress)

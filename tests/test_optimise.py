@@ -114,6 +114,31 @@ def test_an_optimisation_writes_its_tables_plots_best_design_and_report(tmp_path
     assert "rest on" not in report  # the fake runs report 100 spacings
 
 
+def test_a_design_the_checks_reject_is_an_infeasible_pruned_trial_the_sampler_learns_from(tmp_path):
+    from optuna.trial import TrialState
+
+    from workbench.optimise import optimise_command
+
+    path = _spec(tmp_path, GOOD.replace("TRIALS", "24"))
+    out = tmp_path / "out"
+    assert optimise_command(path, workers=1, out=out, compare=False, confirm_best=False, quiet=True,
+                            run_function="tests.optimise_fakes:fake_run_with_web_check") == 0
+    trials = _trials(out)
+    assert len(trials) == 24 and not any(t.state == TrialState.FAIL for t in trials)
+    invalid = [t for t in trials if t.state == TrialState.PRUNED]
+    assert invalid and all(t.user_attrs["invalid_design"] and "no material" in t.user_attrs["error"]
+                           and list(t.system_attrs["constraints"]) == [1.0e6] * 3 for t in invalid)
+    # told as failed, such trials teach TPE nothing and it kept drawing the invalid corner next to the best
+    assert sum(t.state == TrialState.PRUNED for t in trials[10:]) <= 5
+    rows = list(csv.DictReader((out / "trials.csv").open()))
+    assert len(rows) == 24 and {r["state"] for r in rows if r["feasible"] == "False"} >= {"pruned"}
+    best = next((out / "best").glob("*.yaml"))
+    from workbench.config import load_design
+
+    parameters = load_design(best).part.parameters
+    assert parameters["cell_length"] * 1000 * parameters["cell_count"] <= 125.0
+
+
 def test_the_report_flags_indices_from_few_spacings():
     from workbench.optimise.report import _few_spacings
 

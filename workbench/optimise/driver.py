@@ -9,6 +9,11 @@ runs are reused. The sampler is seeded with ``seed + number of trials so far``, 
 replay the parameters it drew before.
 
 One objective: TPE; several: NSGA-II; constraints (``value <= 0`` feasible) through ``constraints_func``.
+A trial whose design the design checks reject (a UserError of its runs, e.g. cells that leave no web between
+them) is told as pruned with every constraint violated, not as failed: Optuna's samplers learn nothing from
+failed trials, so a TPE that drew an impossible corner would keep drawing it and spend the budget there,
+while a pruned infeasible trial goes to the sampler's "bad" group. It counts against the budget as a failed
+trial does and never becomes the best.
 """
 
 from __future__ import annotations
@@ -19,7 +24,9 @@ from typing import Any
 
 from kernels.runtime import thread_count
 from workbench.errors import UserError
-from workbench.optimise.objective import Evaluation, evaluate, finished_metrics, task, trial_variants
+from workbench.optimise.objective import (
+    INFEASIBLE, Evaluation, evaluate, finished_metrics, task, trial_variants,
+)
 from workbench.optimise.spec import Spec
 from workbench.study.runner import DEFAULT_RUN_FUNCTION
 
@@ -75,10 +82,11 @@ def open_study(spec: Spec, folder: Path, *, seed_offset: int | None = None):
 
 
 def counted(study) -> list:
-    """The trials that count against the budget: complete, or failed other than by an interruption."""
+    """The trials that count against the budget: complete, invalid designs (pruned), or failed other than
+    by an interruption."""
     from optuna.trial import TrialState
 
-    return [t for t in study.trials if t.state == TrialState.COMPLETE
+    return [t for t in study.trials if t.state in (TrialState.COMPLETE, TrialState.PRUNED)
             or (t.state == TrialState.FAIL and not t.user_attrs.get("interrupted"))]
 
 
@@ -162,7 +170,8 @@ def run_loop(spec: Spec, folder: Path, *, workers: int | None = None, scheduler:
             if not quiet:
                 shown = ", ".join(f"{m} {v:.4g}" for (m, _), v in zip(spec.objectives, evaluation.values or []))
                 state = "" if evaluation.values is None or _feasible(evaluation) else " (violates a constraint)"
-                print(f"trial {trial.number}: {shown or 'failed: ' + str(evaluation.error)}{state}", flush=True)
+                failed = ("invalid design: " if evaluation.invalid else "failed: ") + str(evaluation.error)
+                print(f"trial {trial.number}: {shown or failed}{state}", flush=True)
         if result.interrupted:
             result.finished = len(counted(study))
             return result
@@ -180,6 +189,12 @@ def _tell(study, trial, params: dict, variants: list, evaluation: Evaluation) ->
     trial.set_user_attr("overrides", [o for o in variants[0].overrides if not o.startswith("run.random_seed=")])
     if evaluation.values is None:
         trial.set_user_attr("error", evaluation.error)
+        if evaluation.invalid:
+            trial.set_user_attr("invalid_design", True)
+            trial.set_user_attr("constraint", evaluation.constraints or [INFEASIBLE])
+            trial.set_user_attr("feasible", False)
+            study.tell(trial, state=TrialState.PRUNED)
+            return
         study.tell(trial, state=TrialState.FAIL)
         return
     trial.set_user_attr("constraint", evaluation.constraints)

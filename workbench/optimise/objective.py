@@ -55,6 +55,7 @@ class Evaluation:
     values: list[float] | None = None  # None: the trial failed (a run failed or an objective is missing)
     constraints: list[float] = field(default_factory=list)
     error: str | None = None
+    invalid: bool = False  # the design checks rejected the trial's values (a UserError): every constraint violated
 
 
 def _mean(records: list[dict[str, Any]], metric: str) -> float | None:
@@ -70,6 +71,10 @@ def evaluate(spec: Spec, records: list[dict[str, Any]], errors: list[str]) -> Ev
     result.metrics = {metric: _mean(records, metric) for metric in spec.metrics}
     if errors:
         result.error = errors[0].strip().splitlines()[-1]
+        result.invalid = any(e.startswith("UserError:") for e in errors)
+        if result.invalid:
+            result.constraints = [INFEASIBLE for _, low, high in spec.constraints for bound in (low, high)
+                                  if bound is not None]
         return result
     values = []
     for metric, _ in spec.objectives:
