@@ -132,6 +132,8 @@ def test_a_design_the_checks_reject_is_an_infeasible_pruned_trial_the_sampler_le
     assert sum(t.state == TrialState.PRUNED for t in trials[10:]) <= 5
     rows = list(csv.DictReader((out / "trials.csv").open()))
     assert len(rows) == 24 and {r["state"] for r in rows if r["feasible"] == "False"} >= {"pruned"}
+    assert f"24 of 24 counted ({24 - len(invalid)} complete, {len(invalid)} invalid designs" in \
+        (out / "report.md").read_text()
     best = next((out / "best").glob("*.yaml"))
     from workbench.config import load_design
 

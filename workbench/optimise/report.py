@@ -248,14 +248,16 @@ def write_report(spec: Spec, study, folder: Path, *, tables: list[Path], plots: 
 
     done = counted(study)
     complete = [t for t in done if t.state == TrialState.COMPLETE]
+    invalid = sum(t.state == TrialState.PRUNED for t in done)
     sampler = "TPE" if len(spec.objectives) == 1 else "NSGA-II"
     lines = [f"# Optimisation {spec.name}", ""]
     if spec.description:
         lines += [spec.description, ""]
     lines += [f"- start design: `{spec.design_path}`", f"- sampler: Optuna {sampler} (seed {spec.seed}), storage "
               f"`optuna.db` (`optuna-dashboard sqlite:///{(folder / 'optuna.db').resolve()}`)",
-              f"- trials: {len(done)} of {spec.trials} counted ({len(complete)} complete, "
-              f"{len(done) - len(complete)} failed){' -- interrupted; run again to continue' if interrupted else ''}",
+              f"- trials: {len(done)} of {spec.trials} counted ({len(complete)} complete, {invalid} invalid designs "
+              f"the design checks rejected, {len(done) - len(complete) - invalid} failed)"
+              f"{' -- interrupted; run again to continue' if interrupted else ''}",
               f"- replicates per trial: {spec.replicates} (random fills run.random_seed = {spec.base_seed} to "
               f"{spec.base_seed + spec.replicates - 1})",
               f"- every run: {', '.join(f'`{o}`' for o in spec.overrides) or 'the design as it is'}", "",
