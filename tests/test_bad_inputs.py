@@ -32,6 +32,10 @@ def _command(name: str, entry: dict, out: Path) -> list[str]:
                 "--set", "run.duration=0.01s", "--set", "analysis.transient=0s"]
     if entry["command"] == "study":
         return ["study", path, "--out", str(out), "--quiet", "--workers", "1"]
+    if entry["command"] == "propose":
+        return ["propose", path, "--out", str(out), "--quiet"]
+    if entry["command"] == "optimise":
+        return ["optimise", path, "--out", str(out), "--quiet", "--workers", "1"]
     raise AssertionError(f"expected.yaml: {name}: unknown command {entry['command']!r}")
 
 
@@ -41,7 +45,7 @@ def test_corpus_is_large_and_fully_listed():
     assert len(files) >= 40
     assert files == named, "every corpus file needs an entry in expected.yaml (and every entry a file)"
     kinds = {name.split("_")[0] for name in EXPECTED}
-    assert kinds == {"design", "dxf", "study"}
+    assert kinds == {"design", "dxf", "study", "requirements", "optimise"}
 
 
 def test_generated_files_are_reproducible(tmp_path):

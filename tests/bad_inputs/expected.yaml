@@ -98,3 +98,6 @@ design_bond_stretch_beyond_skin.yaml: {command: run, contains: ["run.bonds.tensi
 design_adhesion_ratio_range.yaml: {command: geometry, contains: ["granular.overrides.adhesion_ratio (line 13)", "-0.5"], advice: "must be at least 0"}
 design_bond_pairs_bad.yaml: {command: run, file: bond_pairs_bad.csv, contains: ["run.bonds.pairs_file", "line 2 is '3,three'"], advice: "write two pebble ids a,b"}
 design_tool_deeper_than_bin.yaml: {command: geometry, contains: ["wide_blade", "depth 300 mm", "bin_depth 250 mm"], advice: "reduce depth or increase bin_depth"}
+requirements_unknown_crop.yaml: {command: propose, contains: ["crop (line 2)", "unknown crop 'maze'"], advice: "did you mean 'maize'"}
+requirements_impossible_spacing.yaml: {command: propose, contains: ["no cell_wheel within the limits", "167 seeds/s"], advice: "change limits.drive_speed"}
+optimise_range_outside_generator.yaml: {command: optimise, contains: ["variables.part.parameters.cell_length (line 4)", "2 mm to 100 mm"], advice: "narrow it"}
