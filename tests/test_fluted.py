@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from workbench.analysis.dosing import (
-    counting_cv, cv_percent, dosing_indices, excess_cv, flute_fill_ratio, slice_depth, spectrum_peak, staggered,
+    batch_se, cv_percent, dosing_indices, flow_spectrum, flute_fill_ratio, flute_line, slice_depth, staggered,
     windowed_flow,
 )
 from workbench.cli import main
@@ -101,50 +101,85 @@ def test_windowed_flow_and_cv_of_a_known_series():
     assert cv_percent(flows) == pytest.approx(100 * math.sqrt(4 / 3) / 2)
 
 
-def test_spectrum_peak_finds_the_pulse_frequency():
+def _pulsed(rng, rate, f, t1, depth):
+    """A Poisson stream of ``rate`` per second whose intensity pulses by ``depth`` at ``f`` Hz, on [0, t1]."""
+    n = rng.poisson((1 + depth) * rate * t1)
+    cand = np.sort(rng.uniform(0.0, t1, n))
+    return cand[rng.uniform(0, 1 + depth, n) < 1 + depth * np.cos(2 * np.pi * f * cand)]
+
+
+def _even(rng, rate, t1):
+    """An even stream, like granules leaving a packed bed one after another: a lattice of ``rate`` per second
+    with each release jittered by up to a fifth of the spacing."""
+    lattice = np.arange(0.0, t1, 1 / rate)
+    return np.sort(lattice + rng.uniform(-0.2, 0.2, len(lattice)) / rate)
+
+
+def test_flute_line_finds_the_pulse_frequency():
     rng = np.random.default_rng(3)
     f = 5.0  # flutes dump a burst every 0.2 s, spread by 20 ms
     bursts = np.arange(0.0, 20.0, 1 / f)
     times = np.sort(np.concatenate([b + rng.normal(0.0, 0.02, 6) for b in bursts]))
-    peak = spectrum_peak(times, np.ones(len(times)), 1.0, 19.0, 1 / 80, 0.75)
-    assert peak == pytest.approx(f, abs=1 / 18)
+    line = flute_line(times, np.ones(len(times)), 1.0, 19.0, f)
+    assert line["frequency"] == pytest.approx(f, abs=1 / 18)
+    assert line["prominence"] > line["threshold"] == pytest.approx(math.log(90 / 0.01), abs=0.2)
 
 
-def test_spectrum_peak_needs_granules_per_flute_passage():
+def test_an_even_stream_has_no_flute_line_though_its_spectrum_rises():
+    # granules leaving evenly at 70 /s, no pulsation: the spectrum's largest ordinate overall lies far above
+    # the flute frequency (the even stream's power grows toward its granule rate), and the band around
+    # z n / 60 shows no line beyond the threshold
+    f, t0, t1 = 5.0, 1.0, 9.0
+    hits = 0
+    for seed in range(20):
+        times = _even(np.random.default_rng(seed), 70.0, t1)
+        ones = np.ones(len(times))
+        line = flute_line(times, ones, t0, t1, f)
+        hits += line["prominence"] > line["threshold"]
+        freqs, power = flow_spectrum(times, ones, t0, t1, 100.0)
+        assert freqs[np.argmax(power)] == pytest.approx(70.0, abs=1.0)
+        # binned at 1/16 of the flute period (80 Hz sampling), the 70 Hz line folds to 10 Hz, near the band
+        binned = windowed_flow(times, ones, t0, t1, 1 / (16 * f))
+        folded = np.abs(np.fft.rfft((binned - binned.mean()) * np.hanning(len(binned)))) ** 2
+        assert np.fft.rfftfreq(len(binned), 1 / (16 * f))[np.argmax(folded)] == pytest.approx(10.0, abs=0.5)
+    assert hits <= 2
+
+
+def test_flute_line_needs_granules_per_flute_passage():
     # a Poisson stream pulsing 30 % at 5 Hz over 3 s: at 40 granules/s (8 per flute passage) the line is
-    # often lost in the counting floor, at 400 /s it is found every time
+    # mostly below the threshold, at 400 /s it passes every time
     f, t0, t1 = 5.0, 1.0, 4.0
 
     def found(rate, seed):
-        rng = np.random.default_rng(seed)
-        n = rng.poisson(1.3 * rate * t1)
-        cand = np.sort(rng.uniform(0.0, t1, n))
-        times = cand[rng.uniform(0, 1.3, n) < 1 + 0.3 * np.cos(2 * np.pi * f * cand)]
-        return abs(spectrum_peak(times, np.ones(len(times)), t0, t1, 1 / (16 * f), 0.75) - f) <= 1 / (t1 - t0)
+        times = _pulsed(np.random.default_rng(seed), rate, f, t1, 0.3)
+        line = flute_line(times, np.ones(len(times)), t0, t1, f)
+        return abs(line["frequency"] - f) <= 1 / (t1 - t0) and line["prominence"] > line["threshold"]
 
-    assert sum(found(40.0, s) for s in range(20)) < 15
+    assert sum(found(40.0, s) for s in range(20)) < 10
     assert all(found(400.0, s) for s in range(20))
 
 
-def test_counting_cv_of_a_poisson_stream_and_of_a_pulsed_one():
-    rng = np.random.default_rng(5)
-    f, t0, t1, w = 5.0, 0.0, 40.0, 0.05
-    plain = np.sort(rng.uniform(t0, t1, 4000))  # 5 releases per window on average, no pulsation
-    masses = rng.uniform(0.5, 1.5, len(plain))
-    # sqrt(E[m^2] / (n E[m]^2)) with n = 5: sqrt((13/12) / 5) = 46.5 %, and the windows' CV is about that
-    counting = counting_cv(plain, masses, t0, t1, w)
-    assert counting == pytest.approx(100 * math.sqrt((13 / 12) / 5), rel=0.05)
-    assert cv_percent(windowed_flow(plain, masses, t0, t1, w)) == pytest.approx(counting, rel=0.1)
-    # a Poisson stream at 2000 /s pulsing 50 % at 5 Hz: quarter-period windows from a crest see
-    # 1 +- 0.5 * 2 / pi, a CV of 31.8 %, on top of 10 % counting noise
-    n = rng.poisson(3000.0 * (t1 - t0))
-    cand = np.sort(rng.uniform(t0, t1, n))
-    pulsed = cand[rng.uniform(0, 1.5, n) < 1 + 0.5 * np.cos(2 * np.pi * f * cand)]
-    ones = np.ones(len(pulsed))
-    assert counting_cv(pulsed, ones, t0, t1, w) == pytest.approx(10.0, rel=0.05)
-    excess = excess_cv(cv_percent(windowed_flow(pulsed, ones, t0, t1, w)), counting_cv(pulsed, ones, t0, t1, w))
-    assert excess == pytest.approx(100 * 0.5 * 2 / math.pi, rel=0.1)
-    assert excess_cv(10.0, 20.0) == 0.0 and math.isnan(excess_cv(float("nan"), 1.0))
+def test_batch_se_of_a_poisson_stream():
+    # a Poisson stream of 20 releases per batch, 400 batches: relative SE of the mean 1 / sqrt(8000)
+    rng = np.random.default_rng(7)
+    times = np.sort(rng.uniform(0.0, 40.0, 8000))
+    assert batch_se(times, np.ones(len(times)), 0.0, 40.0, 0.1) == pytest.approx(1 / math.sqrt(8000), rel=0.1)
+    assert math.isnan(batch_se(times, np.ones(len(times)), 0.0, 0.25, 0.1))
+
+
+def test_stagger_lowers_the_pulsation_cv_only_of_a_pulsed_stream():
+    # the staggered meter against the same two-row split in phase: a stream pulsing 50 % at the flute
+    # frequency comes out steadier staggered; one without pulsation the same within counting noise
+    f, t1 = 5.0, 41.0
+    kwargs = dict(t0=1.0, t1=t1, revolutions=20.0, rpm=30.0, flute_count=10, depth=0.004, working_length=0.03,
+                  window=1.0, stagger=0.5)
+    rng = np.random.default_rng(11)
+    pulsed = _pulsed(rng, 400.0, f, t1, 0.5)
+    m = dosing_indices(pulsed, np.full(len(pulsed), 1e-3), **kwargs)
+    assert m["pulsation_cv"] < 0.6 * m["pulsation_cv_in_phase"]
+    plain = np.sort(rng.uniform(0.0, t1, len(pulsed)))
+    m = dosing_indices(plain, np.full(len(plain), 1e-3), **kwargs)
+    assert m["pulsation_cv"] == pytest.approx(m["pulsation_cv_in_phase"], rel=0.1)
 
 
 def test_stagger_by_half_a_pitch_halves_the_pulse_period():

@@ -98,3 +98,6 @@ design_bond_stretch_beyond_skin.yaml: {command: run, contains: ["run.bonds.tensi
 design_adhesion_ratio_range.yaml: {command: geometry, contains: ["granular.overrides.adhesion_ratio (line 13)", "-0.5"], advice: "must be at least 0"}
 design_bond_pairs_bad.yaml: {command: run, file: bond_pairs_bad.csv, contains: ["run.bonds.pairs_file", "line 2 is '3,three'"], advice: "write two pebble ids a,b"}
 design_tool_deeper_than_bin.yaml: {command: geometry, contains: ["wide_blade", "depth 300 mm", "bin_depth 250 mm"], advice: "reduce depth or increase bin_depth"}
+design_fluted_too_deep.yaml: {command: geometry, contains: ["flute_depth 14 mm", "deeper than a 50 mm roller allows"], advice: "reduce flute_depth or increase roller_diameter"}
+design_fluted_gap_below_granule.yaml: {command: geometry, contains: ["part.parameters.tongue_gap (line 5)", "largest granule (4.9 mm"], advice: "increase tongue_gap"}
+design_fluted_unknown_profile.yaml: {command: geometry, contains: ["part.parameters.flute_profile (line 5)", "'involute'"], advice: "is not one of semicircular, rectangular, rounded"}

@@ -22,14 +22,31 @@ of a drill, which one meter cannot give) are the values commonly quoted for the 
 standards (NY/T 1003-2006 施肥机械质量评价技术规范 is the one usually named); neither the values nor the
 standard carrying them could be confirmed, so treat the limit as unconfirmed. ``pulsation_cv``
 uses windows of a quarter of a flute passing period 60 / (z n): it sees the pulses the flutes make, which
-long windows average away; with few granules per window it is mostly counting noise, so
-``pulsation_counting_cv`` gives what independent (Poisson) releases of the same masses would show and
-``pulsation_excess_cv`` = sqrt(CV^2 - counting^2) the part the flutes make.
+long windows average away; with few granules per window much of it is counting noise. A poured granular
+stream is not a Poisson one (granules leave a packed bed one after another, more evenly than at random),
+so a Poisson estimate of that noise overstates it and cannot be subtracted; the flute pulsation is judged
+instead against references that carry the same noise (below).
+
+Pulsation spectrum. The periodogram of the mass flow is taken from the releases themselves (`flow_spectrum`;
+binning first would alias the granule rate into the band). A granular stream's spectrum is not flat: an even
+stream has little power at low frequencies and approaches the counting level above its granule rate, so the
+largest ordinate of the whole spectrum says nothing about the flutes. `flute_line` looks in a band of +-50 %
+around z n / 60 (below the second harmonic) for the largest ordinate and its prominence, that power over the
+mean power of the band less the five bins around the peak; for a spectrum without a line the ordinates are
+about exponentially distributed, so the largest of N band bins exceeds ln(N / 0.01) times the mean with about
+1 % chance: that is ``pulsation_line_threshold``, the prominence a real line must pass.
+
+Discharge per revolution carries a standard error ``discharge_per_rev_se`` from batch means: the mass of
+each whole flute period of the record, their standard deviation over the square root of their number,
+scaled to g/rev (it takes the batches as independent, which an evenly flowing bed is at least).
 
 Staggered flutes (``stagger`` s > 0): two rows of half the working length, the second turned s pitches
 behind; its discharge is the section's delayed by s / (z n) seconds. Each release then counts half its
 mass at its time and half at the delayed time; the indices use [transient + delay, end], where both rows
-contribute.
+contribute. Splitting each release into two halves lowers a windowed CV by counting alone, so the staggered
+meter is compared with the same split done in phase (``pulsation_cv_in_phase``: the second row a whole
+number of pitches behind, which is what straight flutes on two rows are): only the flutes' pulsation makes
+the two differ.
 """
 from __future__ import annotations
 
@@ -82,47 +99,58 @@ def cv_percent(values: np.ndarray) -> float:
     return 100.0 * float(np.std(values, ddof=1) / np.mean(values))
 
 
-def counting_cv(times: np.ndarray, masses: np.ndarray, t0: float, t1: float, window: float) -> float:
-    """The CV (%) that counting alone gives windows of ``window`` s over [t0, t1] when the releases are
-    independent (a Poisson stream of these masses): sqrt(mean over windows of the sum of m^2) over the mean
-    window mass. A windowed CV at about this value shows no pulsation, only too few granules per window."""
-    flows = windowed_flow(times, masses, t0, t1, window)
-    if len(flows) < 2 or not flows.mean() > 0:
-        return float("nan")
-    squares = windowed_flow(times, np.asarray(masses, dtype=float) ** 2, t0, t1, window) * window
-    return 100.0 * math.sqrt(float(squares.mean())) / float(flows.mean() * window)
-
-
-def excess_cv(cv: float, counting: float) -> float:
-    """The part of a windowed CV (%) beyond counting noise, sqrt(max(cv^2 - counting^2, 0))."""
-    if not (math.isfinite(cv) and math.isfinite(counting)):
-        return float("nan")
-    return math.sqrt(max(cv * cv - counting * counting, 0.0))
-
-
 def flow_spectrum(times: np.ndarray, masses: np.ndarray, t0: float, t1: float,
-                  bin_width: float) -> tuple[np.ndarray, np.ndarray]:
-    """One-sided power spectrum of the mass flow, binned at ``bin_width`` over [t0, t1] (Nyquist
-    1 / (2 bin_width)), mean removed, Hann-windowed (a slow drift of the hopper level leaks only into the
-    lowest few bins): (frequencies in Hz, resolution 1 / (t1 - t0); power in arbitrary units). Releases are
-    points, so counting noise gives a flat floor of about the sum of m^2 over the record: a line at the
-    flute frequency stands out of it only with enough granules per flute passage."""
-    flow = windowed_flow(times, masses, t0, t1, bin_width)
-    if len(flow) < 8:
+                  f_max: float) -> tuple[np.ndarray, np.ndarray]:
+    """Power spectrum of the mass flow over [t0, t1], taken from the releases themselves: the Fourier sum
+    of the masses at their times under a Hann taper, at the frequencies k / (t1 - t0) for k = 2 ... up to
+    ``f_max`` (where the taper's own transform vanishes, so the mean flow leaves nothing; a slow drift of
+    the hopper level leaks only into the lowest few). (frequencies in Hz; power in kg^2.) Binning the
+    releases first would fold every frequency above the bins' Nyquist into the band below it: a stream of
+    a granule every 1/r s carries a line at r that aliases to |r - k / bin| (why this sum is used)."""
+    times = np.asarray(times, dtype=float).reshape(-1)
+    masses = np.asarray(masses, dtype=float).reshape(-1)
+    span = t1 - t0
+    keep = (times >= t0) & (times < t1)
+    count = int(math.floor(f_max * span + 1e-9))
+    if span <= 0 or count < 2:
         return np.zeros(0), np.zeros(0)
-    signal = (flow - flow.mean()) * np.hanning(len(flow))
-    power = np.abs(np.fft.rfft(signal)) ** 2
-    return np.fft.rfftfreq(len(flow), bin_width), power
+    freqs = np.arange(2, count + 1) / span
+    phase = (times[keep] - t0) / span
+    weight = masses[keep] * np.sin(np.pi * phase) ** 2  # Hann taper
+    power = np.empty(len(freqs))
+    for lo in range(0, len(freqs), 256):  # in blocks: frequencies x releases stays small
+        arg = np.exp(-2j * np.pi * np.outer(freqs[lo:lo + 256], times[keep] - t0))
+        power[lo:lo + 256] = np.abs(arg @ weight) ** 2
+    return freqs, power
 
 
-def spectrum_peak(times: np.ndarray, masses: np.ndarray, t0: float, t1: float, bin_width: float,
-                  f_min: float) -> float:
-    """The frequency (Hz) of the largest spectral peak above ``f_min``; NaN when the record is too short."""
-    freqs, power = flow_spectrum(times, masses, t0, t1, bin_width)
-    keep = freqs > f_min
-    if not keep.any() or not np.any(power[keep] > 0):
+def flute_line(times: np.ndarray, masses: np.ndarray, t0: float, t1: float, f0: float,
+               half_band: float = 0.5) -> dict[str, float]:
+    """The flow spectrum's line near ``f0`` (Hz): ``frequency`` of the largest ordinate within
+    (1 +- half_band) f0, its ``prominence`` (that power over the mean power of the band without the five
+    bins around it) and the ``threshold`` a noise-only band's largest ordinate passes with about 1 %
+    chance, ln(N / 0.01) for N band bins. NaN values when the record is too short for the band."""
+    nan = {"frequency": float("nan"), "prominence": float("nan"), "threshold": float("nan")}
+    freqs, power = flow_spectrum(times, masses, t0, t1, (1 + half_band) * f0)
+    if len(freqs) == 0:
+        return nan
+    band = np.flatnonzero((freqs >= (1 - half_band) * f0) & (freqs <= (1 + half_band) * f0))
+    if len(band) < 8 or not np.any(power[band] > 0):
+        return nan
+    top = band[np.argmax(power[band])]
+    rest = band[np.abs(band - top) > 2]
+    floor = float(np.mean(power[rest]))
+    return {"frequency": float(freqs[top]), "prominence": float(power[top] / floor) if floor > 0 else float("inf"),
+            "threshold": math.log(len(band) / 0.01)}
+
+
+def batch_se(times: np.ndarray, masses: np.ndarray, t0: float, t1: float, period: float) -> float:
+    """Relative standard error of the mean mass flow over [t0, t1] from batch means: the mass of each whole
+    ``period`` (a flute period), std (ddof = 1) over sqrt(count) over their mean; NaN below 3 batches."""
+    batches = windowed_flow(times, masses, t0, t1, period)
+    if len(batches) < 3 or not batches.mean() > 0:
         return float("nan")
-    return float(freqs[keep][np.argmax(power[keep])])
+    return float(np.std(batches, ddof=1) / math.sqrt(len(batches)) / batches.mean())
 
 
 def dosing_indices(times: np.ndarray, masses: np.ndarray, *, t0: float, t1: float, revolutions: float,
@@ -137,10 +165,15 @@ def dosing_indices(times: np.ndarray, masses: np.ndarray, *, t0: float, t1: floa
         raise UserError(f"the dosing analysis needs a turning roller (got {rpm!r} rpm) with at least one flute")
     flute_hz = flute_count * rpm / 60.0
     delay = stagger / flute_hz
-    times, masses = staggered(times, masses, delay)
     start = t0 + delay
     if t1 - start <= 0:
         raise UserError(f"no time left to analyse after the transient ({t0:g} s); run longer")
+    quarter = 0.25 / flute_hz
+    single_t, single_m = np.asarray(times, dtype=float).reshape(-1), np.asarray(masses, dtype=float).reshape(-1)
+    # the same two-row split with the rows in phase (a whole number of pitches apart): straight flutes
+    whole = math.ceil(stagger - 1e-12) / flute_hz if stagger > 0 else 0.0
+    in_phase = staggered(single_t, single_m, whole)
+    times, masses = staggered(single_t, single_m, delay)
     span = (t1 - start) / (t1 - t0)  # share of the revolutions inside the analysed interval
     inside = (times >= start) & (times < t1)
     grams = 1000.0 * float(np.sum(masses[inside]))
@@ -148,27 +181,29 @@ def dosing_indices(times: np.ndarray, masses: np.ndarray, *, t0: float, t1: floa
     revs = revolutions * span
     duration = t1 - start
     flows = windowed_flow(times, masses, start, t1, window)
-    pulse = windowed_flow(times, masses, start, t1, 0.25 / flute_hz)
-    pulse_cv, pulse_counting = cv_percent(pulse), counting_cv(times, masses, start, t1, 0.25 / flute_hz)
-    peak = spectrum_peak(times, masses, start, t1, 1.0 / (16.0 * flute_hz), 1.5 * rpm / 60.0)
+    line = flute_line(times, masses, start, t1, flute_hz)
+    common = max(start, t0 + whole)  # both pulsation CVs over the interval where all their rows contribute
+    per_rev = per_metre * working_length / revs if revs > 0 else float("nan")
     return {
-        "granules_discharged": int(np.count_nonzero(inside)),
+        "granules_discharged": int(np.count_nonzero((single_t >= start) & (single_t < t1))),
         "slice_depth": depth,
         "revolutions": revs,
         "discharge_per_rev_per_m": per_metre / revs if revs > 0 else float("nan"),  # g / (rev m)
-        "discharge_per_rev": per_metre * working_length / revs if revs > 0 else float("nan"),  # g / rev
+        "discharge_per_rev": per_rev,  # g / rev
+        "discharge_per_rev_se": per_rev * batch_se(times, masses, start, t1, 1.0 / flute_hz),
         "flow_rate_per_m": per_metre / duration,  # g / (s m)
         "mean_flow_rate": per_metre * working_length / duration,  # g / s
         "flow_window": window,
         "flow_windows": int(len(flows)),
         "flow_cv": cv_percent(flows),
         "flow_cv_limit": STABILITY_CV_LIMIT,
-        "pulsation_cv": pulse_cv,
-        "pulsation_counting_cv": pulse_counting,  # what counting alone would give those windows
-        "pulsation_excess_cv": excess_cv(pulse_cv, pulse_counting),  # the flutes' share of the pulsation
+        "pulsation_cv": cv_percent(windowed_flow(times, masses, common, t1, quarter)),
+        "pulsation_cv_in_phase": cv_percent(windowed_flow(*in_phase, common, t1, quarter)),
         "flute_frequency": flute_hz,
-        "pulsation_peak": peak,
-        "pulsation_peak_ratio": peak / flute_hz if math.isfinite(peak) else float("nan"),
+        "pulsation_peak": line["frequency"],
+        "pulsation_peak_ratio": line["frequency"] / flute_hz,
+        "pulsation_prominence": line["prominence"],
+        "pulsation_line_threshold": line["threshold"],
     }
 
 
@@ -240,14 +275,15 @@ DOSING_TABLE = (
     ("mean_flow_rate", "mean flow rate", "g/s", "{:.3g}"),
     ("flow_cv", "flow CV (stability; 7.8 % limit unconfirmed)", "%", "{:.1f}"),
     ("pulsation_cv", "pulsation CV (1/4 flute period)", "%", "{:.1f}"),
-    ("pulsation_excess_cv", "  of it beyond counting noise", "%", "{:.1f}"),
-    ("pulsation_peak", "flow spectrum peak", "Hz", "{:.2f}"),
+    ("pulsation_peak", "flow spectrum peak near z n/60", "Hz", "{:.2f}"),
+    ("pulsation_prominence", "  its prominence (a line needs > threshold)", "", "{:.1f}"),
+    ("pulsation_line_threshold", "  prominence threshold (1 % false alarm)", "", "{:.1f}"),
     ("flute_frequency", "flute passing frequency z n/60", "Hz", "{:.2f}"),
     ("flute_fill_ratio", "flute fill ratio", "", "{:.2f}"),
     ("meter_torque", "meter drive torque", "N m", "{:.3g}"),
     ("meter_power", "meter drive power", "W", "{:.3g}"),
 )
 
-__all__ = ["DOSING_GENERATORS", "DOSING_TABLE", "STABILITY_CV_LIMIT", "counting_cv", "cv_percent",
-           "dosing_indices", "dosing_metrics", "excess_cv", "flow_spectrum", "flute_fill_ratio", "slice_depth",
-           "spectrum_peak", "staggered", "windowed_flow"]
+__all__ = ["DOSING_GENERATORS", "DOSING_TABLE", "STABILITY_CV_LIMIT", "batch_se", "cv_percent", "dosing_indices",
+           "dosing_metrics", "flow_spectrum", "flute_fill_ratio", "flute_line", "slice_depth", "staggered",
+           "windowed_flow"]
