@@ -22,7 +22,8 @@ LOW_SPEEDS = (10.0, 20.0, 40.0)  # rpm: a 4x range
 HIGH_SPEEDS = (80.0, 160.0)
 TURNS = 2.0  # revolutions analysed per speed (after a 1 s start-up)
 DEPTH_RPM = 40.0  # flute depths compared at the top of the low-speed range (the shortest runs in it)
-DEPTHS = (0.005, 0.006, 0.007)  # m; 7 mm is the design's, so its run at DEPTH_RPM is reused
+DEPTHS = (0.003, 0.005, 0.007)  # m; 7 mm is the design's, so its run at DEPTH_RPM is reused
+RISE_SE = 2.0  # a rise with flute depth counts when it exceeds this many standard errors of the difference
 
 
 def meter_design(rpm: float, revolutions: float, transient: float = 1.0, overrides: tuple[str, ...] = ()):
@@ -74,20 +75,20 @@ def run(out: Path, fast: bool) -> CaseResult:
     stag = analysed(base, stagger=0.5)
     linear_length = abs(double["discharge_per_rev"] / m["discharge_per_rev"] - 2.0) < 1e-9
     checks.append(("discharge doubles with the working length", linear_length))
-    # splitting each release into two half-mass ones lowers a windowed CV by counting alone, so the check
-    # compares the pulsation beyond counting noise (workbench.analysis.dosing.excess_cv)
-    lower = stag["pulsation_excess_cv"] < m["pulsation_excess_cv"]
+    # splitting each release into two half-mass ones lowers a windowed CV by counting alone, so the staggered
+    # roller is compared with the same split in phase (straight flutes on two rows; workbench.analysis.dosing)
+    lower = stag["pulsation_cv"] < stag["pulsation_cv_in_phase"]
     if not fast:  # judged on the full mode's longer record only; the fast subset reports the values
-        checks.append(("stagger 0.5 lowers the pulsation beyond counting noise", lower))
+        checks.append(("stagger 0.5 lowers the pulsation CV below straight flutes'", lower))
     checks.append(("the roller discharges granules at 30 rpm", m["granules_discharged"] > 0))
     details += ["| check | values |", "|---|---|",
                 f"| discharge per rev, working length 30 / 60 mm | {m['discharge_per_rev']:.2f} / "
                 f"{double['discharge_per_rev']:.2f} g/rev |",
-                f"| pulsation CV, straight / staggered by half a pitch | {m['pulsation_cv']:.1f} / "
-                f"{stag['pulsation_cv']:.1f} % (counting alone {m['pulsation_counting_cv']:.1f} / "
-                f"{stag['pulsation_counting_cv']:.1f} %) |",
-                f"| pulsation beyond counting noise, straight / staggered | {m['pulsation_excess_cv']:.1f} / "
-                f"{stag['pulsation_excess_cv']:.1f} % |",
+                f"| pulsation CV over quarter flute periods, two rows straight (in phase) / staggered by half "
+                f"a pitch | {stag['pulsation_cv_in_phase']:.1f} / {stag['pulsation_cv']:.1f} % (one row "
+                f"{m['pulsation_cv']:.1f} %) |",
+                f"| discharge per rev and its standard error (30 rpm) | {m['discharge_per_rev']:.2f} +- "
+                f"{m['discharge_per_rev_se']:.2f} g/rev |",
                 f"| granules discharged (30 rpm) | {m['granules_discharged']} in {m['revolutions']:.1f} turns |",
                 f"| flow CV over {m['flow_window']:g} s windows (30 rpm) | {m['flow_cv']:.1f} % |"]
     speeds: list[tuple[float, dict]] = []
@@ -107,21 +108,30 @@ def run(out: Path, fast: bool) -> CaseResult:
                    analysed(meter_run(DEPTH_RPM, TURNS, overrides=(f"part.parameters.flute_depth={d * 1000:g} mm",))))
                   for d in DEPTHS]
         per_depth = [s["discharge_per_rev"] for _, s in depths]
-        checks.append(("discharge per rev rises with flute depth", all(np.diff(per_depth) > 0)))
+        se_depth = [s["discharge_per_rev_se"] for _, s in depths]
+        rises = [(b - a) / np.hypot(sa, sb) for a, b, sa, sb in zip(per_depth, per_depth[1:], se_depth, se_depth[1:])]
+        checks.append((f"discharge per rev rises with flute depth (each step by more than {RISE_SE:g} standard "
+                       "errors)", all(r > RISE_SE for r in rises)))
         spectrum = m  # the 30 rpm run, 4 turns: 8 s of record, resolution 1/8 Hz
         resolution = 1.0 / (spectrum["revolutions"] * 60.0 / spectrum["roller_rpm"])  # 1 / record length
-        at_flutes = abs(spectrum["pulsation_peak"] - spectrum["flute_frequency"]) <= max(resolution, 0.05 *
-                                                                                           spectrum["flute_frequency"])
-        checks.append(("flow spectrum peaks at z n / 60", at_flutes))
-        details += [f"| flow spectrum peak at 30 rpm ({spectrum['revolutions']:.0f} turns, "
-                    f"{spectrum['granules_discharged']} granules) | {spectrum['pulsation_peak']:.2f} Hz, z n/60 = "
-                    f"{spectrum['flute_frequency']:.2f} Hz |"]
+        at_flutes = abs(spectrum["pulsation_peak"] - spectrum["flute_frequency"]) <= 1.5 * resolution
+        line = spectrum["pulsation_prominence"] > spectrum["pulsation_line_threshold"]
+        checks.append(("flow spectrum peaks at z n / 60 (a line above the noise threshold)", at_flutes and line))
+        details += [f"| flow spectrum near z n/60 at 30 rpm ({spectrum['revolutions']:.0f} turns, "
+                    f"{spectrum['granules_discharged']} granules) | peak {spectrum['pulsation_peak']:.2f} Hz "
+                    f"(z n/60 = {spectrum['flute_frequency']:.2f} Hz, resolution {resolution:.3f} Hz), prominence "
+                    f"{spectrum['pulsation_prominence']:.1f} (threshold {spectrum['pulsation_line_threshold']:.1f})"
+                    " |"]
         details += ["", "| roller speed (rpm) | discharge (g/rev) | flow (g/s) | flow CV (%) | flute fill |",
                     "|---|---|---|---|---|"]
-        details += [f"| {rpm:g} | {s['discharge_per_rev']:.2f} | {s['mean_flow_rate']:.2f} | {s['flow_cv']:.1f} | "
-                    f"{s['flute_fill_ratio']:.2f} |" for rpm, s in speeds]
+        details += [f"| {rpm:g} | {s['discharge_per_rev']:.2f} +- {s['discharge_per_rev_se']:.2f} | "
+                    f"{s['mean_flow_rate']:.2f} | {s['flow_cv']:.1f} | {s['flute_fill_ratio']:.2f} |"
+                    for rpm, s in speeds]
         details += ["", f"| flute depth (mm) | discharge at {DEPTH_RPM:g} rpm (g/rev) |", "|---|---|"]
-        details += [f"| {1000 * d:g} | {s['discharge_per_rev']:.2f} |" for d, s in depths]
+        details += [f"| {1000 * d:g} | {s['discharge_per_rev']:.2f} +- {s['discharge_per_rev_se']:.2f} |"
+                    for d, s in depths]
+        details += ["", "Discharge per revolution +- its standard error (batch means over flute periods, "
+                    "workbench.analysis.dosing)."]
         details += ["", f"Low-speed spread of the discharge per revolution: {100 * spread:.1f} %."]
         falling = [rpm for rpm, s in speeds if rpm in HIGH_SPEEDS and s["discharge_per_rev"] < (1 - LINEAR_TOLERANCE)
                    * np.mean(low)]
@@ -131,15 +141,12 @@ def run(out: Path, fast: bool) -> CaseResult:
         ax.plot([r for r, _ in speeds], [s["discharge_per_rev"] for _, s in speeds], "o-")
         ax.set_xscale("log")
         plot = save_figure(fig, out / "validation_fluted.png")
-    if fast:  # the straight and staggered pulsation against what counting alone gives
+    if fast:  # the staggered pulsation against the same two-row split in phase
         fig, ax = figure("Fluted roller, 30 rpm: pulsation CV over quarter flute periods", "flutes",
                          "pulsation CV (%)")
-        names, at = ["straight", "staggered by half a pitch"], np.arange(2)
-        ax.bar(at - 0.2, [m["pulsation_cv"], stag["pulsation_cv"]], 0.4, label="measured")
-        ax.bar(at + 0.2, [m["pulsation_counting_cv"], stag["pulsation_counting_cv"]], 0.4,
-               label="counting noise alone")
-        ax.set_xticks(at, names)
-        ax.legend()
+        names = ["one row", "two rows in phase", "staggered by half a pitch"]
+        ax.bar(np.arange(3), [m["pulsation_cv"], stag["pulsation_cv_in_phase"], stag["pulsation_cv"]], 0.6)
+        ax.set_xticks(np.arange(3), names)
         plot = save_figure(fig, out / "validation_fluted.png")
     details += ["", f"designs/fluted_roller_meter.yaml with speed and duration overridden; {TURNS:g} turns after a "
                 "1 s start-up per speed, 4 at 30 rpm (1 turn after 0.6 s in the fast subset). Working length and "
