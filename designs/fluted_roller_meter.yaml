@@ -13,6 +13,7 @@ part:
     flute_depth: 7 mm
     working_length: 30 mm
     tongue_gap: 6 mm
+    tongue_end_angle: -100 deg  # the lip just past the lowest point: the flutes empty over a 14.5 mm outlet
     speed: 30 rpm
     hopper_width: 90 mm
     hopper_height: 50 mm

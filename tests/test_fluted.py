@@ -50,6 +50,16 @@ def test_deeper_flutes_hold_more():
     assert areas[0] < areas[1] < areas[2]
 
 
+def test_default_tongue_ends_past_the_lowest_point_over_a_wide_outlet():
+    # a tongue reaching far up the rising side drags a packed layer along it into an outlet a couple of
+    # granules wide, which buffers the flow and smooths the flute pulses away; the default lip sits just past
+    # the lowest point and the outlet takes four of the design's 3.5 mm granules abreast
+    part = generate_part("fluted_roller", {})
+    assert -105 <= math.degrees(part.parameters["tongue_end_angle"]) <= -95
+    y, left, right = part.release_line
+    assert right - left >= 4 * 0.0035
+
+
 def test_dxf_round_trip(tmp_path):
     from workbench.cad import export_dxf, import_dxf
 

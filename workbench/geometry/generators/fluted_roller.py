@@ -119,9 +119,10 @@ class FlutedRoller:
         Parameter("tongue_gap", "length", 0.006, 0.0005, 0.05, gui=True,
                   doc="radial gap between the rim and the tongue (排肥舌) under the roller; must exceed "
                       "the largest granule"),
-        Parameter("tongue_end_angle", "angle", -120 * DEG, -140 * DEG, -95 * DEG,
+        Parameter("tongue_end_angle", "angle", -100 * DEG, -140 * DEG, -95 * DEG,
                   doc="the tongue's lip, from +x CCW (-90 deg = straight under the roller); granules drop "
-                      "off past it"),
+                      "off past it. Just past the lowest point, as on real meters: a longer tongue drags a "
+                      "packed layer along it and narrows the outlet, which smooths away the flute pulses"),
         Parameter("seal_clearance", "length", 0.001, 0.0002, 0.004,
                   doc="gap between the rim and the seal arc on the rising (left) side"),
         Parameter("speed", "angular_speed", 30 * RPM, 0.0, 100.0, gui=True,
