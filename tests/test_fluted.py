@@ -309,7 +309,7 @@ def test_flow_strip_under_each_fluted_panel():
 # ------------------------------------------------------------------------------ validation case, setup
 def test_validation_runs_are_valid_designs():
     from workbench.scene import part_for_design
-    from workbench.validate.fluted import DEPTH_RPM, DEPTHS, HIGH_SPEEDS, LOW_SPEEDS, TURNS, meter_design
+    from workbench.validate.fluted import DEPTH_RPM, DEPTH_TURNS, DEPTHS, HIGH_SPEEDS, LOW_SPEEDS, TURNS, meter_design
 
     for rpm in LOW_SPEEDS + HIGH_SPEEDS:
         design = meter_design(rpm, TURNS)
@@ -317,5 +317,6 @@ def test_validation_runs_are_valid_designs():
         assert design.analysis.transient == pytest.approx(1.0)
         assert design.granular.inlet.rate >= 4.0 * rpm  # faster than the roller takes: a full hopper
     for depth in DEPTHS:
-        design = meter_design(DEPTH_RPM, TURNS, overrides=(f"part.parameters.flute_depth={depth * 1000:g} mm",))
+        design = meter_design(DEPTH_RPM, DEPTH_TURNS, overrides=(f"part.parameters.flute_depth={depth * 1000:g} mm",))
         assert part_for_design(design)[0].parameters["flute_depth"] == pytest.approx(depth)
+        assert design.run.duration == pytest.approx(1.0 + DEPTH_TURNS * 60.0 / DEPTH_RPM)
