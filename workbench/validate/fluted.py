@@ -22,7 +22,8 @@ LOW_SPEEDS = (10.0, 20.0, 40.0)  # rpm: a 4x range
 HIGH_SPEEDS = (80.0, 160.0)
 TURNS = 2.0  # revolutions analysed per speed (after a 1 s start-up)
 DEPTH_RPM = 40.0  # flute depths compared at the top of the low-speed range (the shortest runs in it)
-DEPTHS = (0.003, 0.005, 0.007)  # m; 7 mm is the design's, so its run at DEPTH_RPM is reused
+DEPTHS = (0.003, 0.005, 0.007)  # m, at most half the 14 mm flute width (semicircular flutes, no undercut)
+DEPTH_TURNS = TURNS  # revolutions per depth (so the design's depth reuses its DEPTH_RPM speed run)
 RISE_SE = 2.0  # a rise with flute depth counts when it exceeds this many standard errors of the difference
 
 
@@ -65,12 +66,29 @@ def analysed(sim, **parameters) -> dict:
         sim.info.part.parameters.update(saved)
 
 
+def measured_at(rpm: float, revolutions: float, label: str, overrides: tuple[str, ...] = ()) -> dict:
+    """`analysed` of a `meter_run`, its discharge logged as it comes (the full mode runs for many minutes)."""
+    from workbench.log import log
+
+    s = analysed(meter_run(rpm, revolutions, overrides=overrides))
+    log(f"validation: fluted: {label}: {s['discharge_per_rev']:.2f} +- {s['discharge_per_rev_se']:.2f} g/rev, "
+        f"line at {s['pulsation_peak']:.2f} Hz (z n/60 {s['flute_frequency']:.2f}) prominence "
+        f"{s['pulsation_prominence']:.1f} / {s['pulsation_line_threshold']:.1f}")
+    return s
+
+
 def run(out: Path, fast: bool) -> CaseResult:
     started = time.perf_counter()
     details: list[str] = []
     checks: list[tuple[str, bool]] = []
     base = meter_run(30.0, 1.0 if fast else 4.0, transient=0.6 if fast else 1.0)
     m = analysed(base)
+    if not fast:
+        from workbench.log import log
+
+        log(f"validation: fluted: 30 rpm, 4 turns: {m['discharge_per_rev']:.2f} +- {m['discharge_per_rev_se']:.2f} "
+            f"g/rev, line at {m['pulsation_peak']:.2f} Hz prominence {m['pulsation_prominence']:.1f} / "
+            f"{m['pulsation_line_threshold']:.1f}")
     double = analysed(base, working_length=2 * base.info.part.parameters["working_length"])
     stag = analysed(base, stagger=0.5)
     linear_length = abs(double["discharge_per_rev"] / m["discharge_per_rev"] - 2.0) < 1e-9
@@ -95,18 +113,20 @@ def run(out: Path, fast: bool) -> CaseResult:
     depths: list[tuple[float, dict]] = []
     plot = None
     if not fast:
-        runs = {rpm: meter_run(rpm, TURNS) for rpm in LOW_SPEEDS + HIGH_SPEEDS}
-        speeds = [(rpm, analysed(sim)) for rpm, sim in runs.items()]
+        design_depth = base.info.part.parameters["flute_depth"]
+        depths = [(d, measured_at(DEPTH_RPM, DEPTH_TURNS, f"flute depth {d * 1000:g} mm at {DEPTH_RPM:g} rpm",
+                                  (f"part.parameters.flute_depth={d * 1000:g} mm",))) for d in DEPTHS]
+        by_speed = dict((DEPTH_RPM, s) for d, s in depths if abs(d - design_depth) < 1e-9 and DEPTH_TURNS == TURNS)
+        for rpm in sorted(LOW_SPEEDS + HIGH_SPEEDS, reverse=True):  # the shorter runs first
+            if rpm not in by_speed:
+                by_speed[rpm] = measured_at(rpm, TURNS, f"{rpm:g} rpm")
+        speeds = [(rpm, by_speed[rpm]) for rpm in LOW_SPEEDS + HIGH_SPEEDS]
         low = [s["discharge_per_rev"] for rpm, s in speeds if rpm in LOW_SPEEDS]
         high = [s["discharge_per_rev"] for rpm, s in speeds if rpm in HIGH_SPEEDS]
         spread = (max(low) - min(low)) / np.mean(low)
         checks.append((f"discharge per rev within {100 * LINEAR_TOLERANCE:.0f} % over "
                        f"{LOW_SPEEDS[0]:g}-{LOW_SPEEDS[-1]:g} rpm", spread <= LINEAR_TOLERANCE))
         checks.append(("discharge per rev falls above the low-speed range", high[-1] < min(low)))
-        design_depth = base.info.part.parameters["flute_depth"]
-        depths = [(d, speeds[[r for r, _ in speeds].index(DEPTH_RPM)][1] if abs(d - design_depth) < 1e-9 else
-                   analysed(meter_run(DEPTH_RPM, TURNS, overrides=(f"part.parameters.flute_depth={d * 1000:g} mm",))))
-                  for d in DEPTHS]
         per_depth = [s["discharge_per_rev"] for _, s in depths]
         se_depth = [s["discharge_per_rev_se"] for _, s in depths]
         rises = [(b - a) / np.hypot(sa, sb) for a, b, sa, sb in zip(per_depth, per_depth[1:], se_depth, se_depth[1:])]
@@ -149,8 +169,9 @@ def run(out: Path, fast: bool) -> CaseResult:
         ax.set_xticks(np.arange(3), names)
         plot = save_figure(fig, out / "validation_fluted.png")
     details += ["", f"designs/fluted_roller_meter.yaml with speed and duration overridden; {TURNS:g} turns after a "
-                "1 s start-up per speed, 4 at 30 rpm (1 turn after 0.6 s in the fast subset). Working length and "
-                "stagger change the analysis of one run (see workbench.analysis.dosing)."]
+                f"1 s start-up per speed, {DEPTH_TURNS:g} per flute depth, 4 at 30 rpm (1 turn after 0.6 s in the "
+                "fast subset). Working length and stagger change the analysis of one run (see "
+                "workbench.analysis.dosing)."]
     details += [f"- {name}: {'yes' if ok else 'no'}" for name, ok in checks]
     passed = all(ok for _, ok in checks)
     measured = f"{sum(ok for _, ok in checks)} of {len(checks)} checks"
