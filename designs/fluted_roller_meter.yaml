@@ -24,7 +24,7 @@ granular:
   count: 130                 # below what the fill region takes for any draw of sizes
   inlet:                     # faster than the roller takes granules away: the hopper stays full (the
     rate: 80 Hz              # granules due wait until there is room), so the flutes fill as from a full hopper
-    region: [[-40 mm, 62 mm], [40 mm, 62 mm], [40 mm, 68 mm], [-40 mm, 68 mm]]
+    region: [[-40 mm, 52 mm], [40 mm, 52 mm], [40 mm, 58 mm], [-40 mm, 58 mm]]  # 10 mm below the rim
 run:
   duration: 5 s
   contact: {normal: linear, rolling: constant}

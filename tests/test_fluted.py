@@ -16,7 +16,7 @@ from workbench.analysis.dosing import (
 from workbench.cli import main
 from workbench.errors import UserError
 from workbench.geometry.generators import generate_part
-from workbench.geometry.generators.fluted_roller import flute_pockets
+from workbench.geometry.generators.fluted_roller import flute_pockets, largest_granule
 from workbench.materials import get_material, material_info
 
 REPO = Path(__file__).resolve().parents[1]
@@ -58,6 +58,21 @@ def test_default_tongue_ends_past_the_lowest_point_over_a_wide_outlet():
     assert -105 <= math.degrees(part.parameters["tongue_end_angle"]) <= -95
     y, left, right = part.release_line
     assert right - left >= 4 * 0.0035
+
+
+def test_the_design_feeds_its_hopper_well_below_the_rim():
+    # granules fed at the brim of a full hopper are bumped over its walls and fall outside the meter (the
+    # run stops: a granule left the domain without crossing the release line); the inlet keeps two granules
+    # and more below the rim
+    from workbench.config import load_design
+    from workbench.scene import part_for_design
+
+    design = load_design(DESIGN)
+    part = part_for_design(design)[0]
+    rim = max(p[1] for body in part.bodies if body.name == "hopper" for prim in body.primitives
+              for p in prim.endpoints)
+    top = max(y for _, y in design.granular.inlet.region)
+    assert rim - top >= 2 * largest_granule(design.granular)
 
 
 def test_dxf_round_trip(tmp_path):
