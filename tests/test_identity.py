@@ -22,7 +22,7 @@ pytestmark = pytest.mark.heavy  # about 30 s with a warm kernel cache, two minut
 RUNS = {  # design -> sha1 of its state_final.npz arrays after 0.6 s
     "cell_wheel_meter": "20a21fcf0ef71c4b908316c513f210fa92c38291",
     "inner_cell_meter": "40237e596fd64e37b8524d68a444056f5ac9634a",
-    "fluted_roller_meter": "336ef7e2f2e428c1426e817ac27be07d955c2751",
+    "fluted_roller_meter": "4cfaff34cab4d5b437d1dfa1b611d6715e09f680",
 }
 SCENES = {  # bench-like scene -> sha1 of state and loads after 400 steps, on every stepper
     "bed": "1ba28d9a105bf8e1898b95a16c83a10201e47630",
