@@ -13,7 +13,7 @@ from kernels.bonds import HISTORY as BOND_HISTORY
 from kernels.config import CapacityError, EngineConfig  # noqa: F401  (re-exported)
 
 
-# word indices into the barrier field of the lanes stepper (stepper._step_lanes), 16 words (64 bytes) apart
+# word indices into the barrier field of the lanes stepper (lanes._step_lanes), 16 words (64 bytes) apart
 # where different lanes write them: the spin limit, the patience and the allowance per step (read-only while
 # stepping); generation, abort flag and stop request; arrival count; each lane's polls at the barriers
 BAR_LIMIT, BAR_PATIENCE, BAR_ALLOWANCE = 1, 2, 3
@@ -279,5 +279,6 @@ STATE_FIELDS = (
 def state_fields(cfg: EngineConfig) -> tuple[str, ...]:
     """The state fields of an engine built with ``cfg``: a disk engine's pebble poses are its particles'
     (ForcesMixin._pos), so ppos and pvel are not its state."""
-    names = STATE_FIELDS + history_fields(cfg, "h") + history_fields(cfg, "hw") + (("bond_counts",) if cfg.bonds else ())
+    names = (STATE_FIELDS + history_fields(cfg, "h") + history_fields(cfg, "hw")
+             + (("bond_counts",) if cfg.bonds else ()))
     return tuple(name for name in names if cfg.clumps or name not in ("ppos", "pvel"))
