@@ -113,3 +113,26 @@ def test_library_validation_collects_every_problem():
     for fragment in ["maize.density: must be a number", "maize.colour: unknown key", "steel.role",
                      "steel.restitution", "pairs[0].friction", "listed twice", "unknown material 'glass'"]:
         assert fragment in joined
+
+
+def test_soils_live_in_their_own_file_and_load_with_the_rest():
+    import yaml
+
+    from workbench.materials import LIBRARY_FILES, SOILS_FILE
+
+    soils = yaml.safe_load(SOILS_FILE.read_text())["materials"]
+    rest = yaml.safe_load(LIBRARY_FILE.read_text())["materials"]
+    assert {"sandy_loam", "clay_loam_dry", "clay_loam_moist"} <= set(soils) and not set(soils) & set(rest)
+    assert SOILS_FILE in LIBRARY_FILES and set(soils) | set(rest) == set(material_names())
+    assert pair_spec("steel_65mn", "sandy_loam").friction == 0.305  # a soil file pair naming a wall material
+
+
+def test_a_material_defined_in_two_library_files_is_refused(tmp_path):
+    from workbench.materials import _library
+
+    a, b = tmp_path / "a.yaml", tmp_path / "b.yaml"
+    a.write_text("materials:\n  steel: {role: wall}\n")
+    b.write_text("materials:\n  steel: {role: wall}\n")
+    with pytest.raises(UserError, match="steel are defined in two library files") as err:
+        _library((a, b))
+    assert err.value.file == str(b)

@@ -1,8 +1,10 @@
 """Material library: seeds and wall materials as engine `MaterialSpec`s, plus seed-wall pair tables.
 
-The numbers live in ``workbench/data/materials.yaml`` (with a ``source:`` note per value); this module
-reads that file once, validates it, and hands out `MaterialSpec` / `PairSpec` objects. A design can
-override any MaterialSpec field of a library material (``overrides``), e.g. a calibrated friction.
+The numbers live in ``workbench/data/materials.yaml`` (seeds, fertilisers, walls) and
+``workbench/data/soils.yaml`` (soils), each value with a ``source:`` note; this module reads the files
+(`LIBRARY_FILES`) once as one library (a pair may name materials of either file), validates it, and
+hands out `MaterialSpec` / `PairSpec` objects. A design can override any
+MaterialSpec field of a library material (``overrides``), e.g. a calibrated friction.
 """
 from __future__ import annotations
 
@@ -19,6 +21,8 @@ from kernels.scene import MaterialSpec, PairSpec
 from workbench.errors import UserError
 
 LIBRARY_FILE = Path(__file__).parent / "data" / "materials.yaml"
+SOILS_FILE = LIBRARY_FILE.with_name("soils.yaml")
+LIBRARY_FILES = (LIBRARY_FILE, SOILS_FILE)  # one library, split by kind of material
 
 PARAMS = material_params()  # what every material has, and what the built-in contact laws read
 SPEC_FIELDS = tuple(PARAMS)
@@ -82,9 +86,21 @@ def _validate_library(raw: Any, path: Path) -> tuple[dict[str, dict], dict[froze
 
 
 @lru_cache(maxsize=4)
-def _library(path: Path = LIBRARY_FILE) -> tuple[dict[str, dict], dict[frozenset, dict]]:
-    with open(path, encoding="utf-8") as handle:
-        return _validate_library(yaml.safe_load(handle), path)
+def _library(paths: tuple[Path, ...] = LIBRARY_FILES) -> tuple[dict[str, dict], dict[frozenset, dict]]:
+    """The library files merged: their materials (a name in two files is an error) and their pairs."""
+    merged: dict[str, Any] = {"materials": {}, "pairs": []}
+    for path in paths:
+        with open(path, encoding="utf-8") as handle:
+            raw = yaml.safe_load(handle)
+        if not isinstance(raw, dict) or not isinstance(raw.get("materials"), dict):
+            raise UserError("a material library file needs a 'materials:' mapping", file=str(path))
+        twice = sorted(set(raw["materials"]) & set(merged["materials"]))
+        if twice:
+            raise UserError(f"material(s) {', '.join(twice)} are defined in two library files; keep one entry",
+                            file=str(path))
+        merged["materials"].update(raw["materials"])
+        merged["pairs"] += list(raw.get("pairs") or [])
+    return _validate_library(merged, paths[0].parent)
 
 
 def _entry(name: str) -> dict:
@@ -94,7 +110,7 @@ def _entry(name: str) -> dict:
         hint = f" Did you mean {close[0]!r}?" if close else ""
         raise UserError(
             f"unknown material {name!r}.{hint} Library materials: {', '.join(materials)} "
-            f"(add new ones to {LIBRARY_FILE.name} or override a library material's fields)"
+            f"(add new ones to {LIBRARY_FILE.name} or {SOILS_FILE.name}, or override a library material's fields)"
         )
     return materials[name]
 
@@ -154,4 +170,5 @@ def pair_spec(a: str, b: str) -> PairSpec:
     return PairSpec(**{k: (float(entry[k]) if k in entry else None) for k in PAIR_FIELDS})
 
 
-__all__ = ["LIBRARY_FILE", "get_material", "material_info", "material_names", "pair_spec"]
+__all__ = ["LIBRARY_FILE", "LIBRARY_FILES", "SOILS_FILE", "get_material", "material_info", "material_names",
+           "pair_spec"]
