@@ -1,4 +1,4 @@
-"""`workbench` command line: run · geometry · compare · watch · gui · study · validate · propose · optimise.
+"""`workbench` command line: run · geometry · compare · watch · gui · study · validate · lab · propose · optimise.
 
 Exit codes: 0 done; 2 a user mistake (a bad design or study file, a bad option, an --out folder that cannot
 be written, a full disk), one clear message; 3 a simulation failure; 130 interrupted (Ctrl-C), one line.
@@ -201,6 +201,21 @@ def validate(
 
     report = run_validation(out, fast=fast)
     typer.echo(f"report: {report}")
+
+
+@app.command()
+@_interruptible
+def lab(
+    test: Path = typer.Argument(..., help="lab test YAML file (test: shear_box or brazilian, see designs/soil/)"),
+    set_: Optional[List[str]] = typer.Option(None, "--set", "-s", help="override a key: overrides.friction=0.5"),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="folder for metrics.json, series.csv and the "
+                                                                  "plot (default runs/<name>)"),
+    quiet: bool = QuietOption,
+) -> None:
+    """Run a soil lab test for calibration: a direct shear box (Mohr-Coulomb fit) or a Brazilian disc."""
+    from workbench.lab import run_lab
+
+    typer.echo(f"metrics: {run_lab(test, out, set_ or [], quiet=quiet)}")
 
 
 @app.command()
