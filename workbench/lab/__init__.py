@@ -54,6 +54,18 @@ class Reader:
             raise self.fail(key, f"must be at least {ge:g} (SI), got {value!r}")
         return float(number)
 
+    def material(self):
+        """The library material of ``material`` with ``overrides`` applied (errors naming this file)."""
+        from workbench.materials import get_material
+
+        name = self.get("material")
+        if not isinstance(name, str):
+            raise self.fail("material", f"a library soil material name, got {name!r}")
+        try:
+            return get_material(name, dict(self.mapping("overrides")))
+        except UserError as error:
+            raise UserError(error.message, file=self.file, problems=error.problems) from None
+
     def mapping(self, key: str) -> dict[str, Any]:
         value = self.get(key, {}) or {}
         if not isinstance(value, dict):

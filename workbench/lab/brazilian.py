@@ -33,15 +33,11 @@ def read(data: dict[str, Any], file: str) -> dict[str, Any]:
     from pydantic import ValidationError
 
     from workbench.config.bonds import BondsSection
-    from workbench.materials import get_material
 
     r = Reader(data, file)
     r.check_unused(KEYS)
-    material = r.get("material")
-    if not isinstance(material, str):
-        raise r.fail("material", f"a library soil material name, got {material!r}")
-    overrides = r.mapping("overrides")
-    soil = get_material(material, dict(overrides))
+    soil = r.material()
+    material = soil.name
     bonds = r.mapping("bonds")
     try:
         section = BondsSection.model_validate({"at": 0.0, **bonds})

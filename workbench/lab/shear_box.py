@@ -76,23 +76,15 @@ def read_spec(data: dict[str, Any], file: str) -> ShearBoxSpec:
     """A ShearBoxSpec from a lab file's data; every bad key a UserError naming it."""
     r = Reader(data, file)
     r.check_unused(KEYS)
-    material = r.get("material")
-    if not isinstance(material, str):
-        raise r.fail("material", f"a library soil material name, got {material!r}")
+    material = r.material().name
     overrides = r.mapping("overrides")
-    from workbench.materials import get_material
-
-    get_material(material, {k: float(v) if isinstance(v, (int, float)) else v for k, v in overrides.items()})
     stresses = r.get("normal_stresses")
     if not isinstance(stresses, list) or not stresses:
         raise r.fail("normal_stresses", f"a list of one or more pressures, e.g. [10 kPa, 20 kPa, 30 kPa], "
                                         f"got {stresses!r}")
     values = []
     for k, value in enumerate(stresses):
-        try:
-            number = parse(value, "pressure", f"normal_stresses[{k}]", file)
-        except UserError:
-            raise
+        number = parse(value, "pressure", f"normal_stresses[{k}]", file)
         if not number > 0:
             raise r.fail(f"normal_stresses[{k}]", f"a normal stress must be positive (the cap presses on the "
                                                   f"soil), got {value!r}")
@@ -177,10 +169,10 @@ def build_scene(spec: ShearBoxSpec, position: np.ndarray, radius: np.ndarray, *,
     """The box scene: soil disks at ``position``; with ``cap`` = (y of its disks' centres, their radius), the
     loading cap as particle n (a clump of ``cap_mass``); ``moving``: the upper half translates."""
     materials, pairs = _materials(spec)
-    if fill:  # frictionless and cohesionless: a dense bed, the same for every adhesion and friction
+    if fill:  # frictionless, cohesionless, well damped: a dense bed, the same for every adhesion and friction
         materials[0] = replace(materials[0], friction=0.0, rolling_friction=0.0, unloading_ratio=1.0,
                                adhesion_ratio=0.0)
-        pairs = {key: PairSpec(friction=0.0, rolling_friction=0.0) for key in pairs}
+        pairs = {key: PairSpec(restitution=0.1, friction=0.0, rolling_friction=0.0) for key in pairs}
     soil = materials[0]
     n = len(radius)
     mass, inertia = disk_mass(radius, soil.density)
@@ -227,13 +219,13 @@ def engine_for(spec: ShearBoxSpec, particles: int, pebbles: int, fill: bool = Fa
                                       rolling="none" if fill else spec.rolling, serial=True))
 
 
-def settle(engine, minimum: float, what: str, cap: int | None = None) -> None:
-    """Step until no disk (nor the cap, index ``cap``) moves faster than REST_SPEED."""
+def settle(engine, minimum: float, what: str, rest: float = REST_SPEED) -> None:
+    """Step until no disk (nor the cap) moves faster than ``rest``."""
     chunk = max(1, int(0.05 / engine.dt))
     engine.step(int(minimum / engine.dt))
     while True:
         v = np.linalg.norm(engine.state()["velocity"], axis=1)
-        if float(v.max()) < REST_SPEED:
+        if float(v.max()) < rest:
             return
         if engine.time > SETTLE_MAX + minimum:
             raise SimulationError(f"the shear box's {what} is not at rest after {engine.time:.2g} s (largest speed "
@@ -276,7 +268,7 @@ def _fill(spec: ShearBoxSpec, dt_fraction: float) -> tuple[np.ndarray, np.ndarra
     scene = build_scene(spec, pos, radius, fill=True)
     engine = engine_for(spec, len(pos), len(pos), fill=True)
     engine.load(scene, StepOptions(dt_fraction=dt_fraction))
-    settle(engine, 0.3, "fill")
+    settle(engine, 0.3, "fill", rest=4 * REST_SPEED)
     st = engine.state()
     keep = st["position"][:, 1] + radius < spec.fill_height - h
     if st["position"][:, 1].max() + rmax < spec.fill_height - h:
@@ -305,7 +297,7 @@ def shear_test(spec: ShearBoxSpec, sigma: float, bed: tuple[np.ndarray, np.ndarr
     pebbles = n + len(np.arange(rc + 1e-4, spec.length - rc - 1e-4 + 1e-12, rc))
     engine = engine_for(spec, n + 1, pebbles)
     engine.load(build_scene(spec, position, radius, cap=cap, cap_mass=cap_mass), options)
-    settle(engine, 0.3, f"bed under {sigma:g} Pa", cap=n)
+    settle(engine, 0.3, f"bed under {sigma:g} Pa")
     consolidated = dict(engine.save_state(), step_count=np.array(0))
     engine.load(build_scene(spec, position, radius, cap=cap, cap_mass=cap_mass, moving=True), options)
     engine.load_state(consolidated)

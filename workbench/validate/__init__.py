@@ -12,9 +12,9 @@ import time
 from pathlib import Path
 
 from workbench.log import log
-from workbench.validate.report import CaseResult, write_report
+from workbench.validate.report import CaseResult, merge_report, write_report
 
-CASES = ("restitution", "incline", "hopper", "repose", "drum", "meter", "fluted")
+CASES = ("restitution", "incline", "hopper", "repose", "drum", "meter", "fluted", "shear", "bonded")
 FAST_CASES = ("restitution", "incline", "fluted")
 
 
@@ -43,8 +43,15 @@ def run_validation(out: Path | None = None, fast: bool = False, cases: tuple[str
     """Run the validation cases and write ``out/validation.md`` (plots in ``out/img``); returns the report path.
 
     ``out=None``: a new run folder from `default_folder` (``docs/`` is written only when given as ``out``).
+    ``cases`` named into an existing report replace (or add) only their rows and sections there.
     """
     command = "workbench validate" + (" --fast" if fast else "") + ("" if out is None else f" --out {out}")
+    if cases is not None:
+        unknown = [name for name in cases if name not in CASES]
+        if unknown:
+            from workbench.errors import UserError
+
+            raise UserError(f"unknown validation case(s) {', '.join(unknown)}; choose from {', '.join(CASES)}")
     out = default_folder(fast=fast) if out is None else Path(out)
     selected = cases or (FAST_CASES if fast else CASES)
     results = []
@@ -53,6 +60,8 @@ def run_validation(out: Path | None = None, fast: bool = False, cases: tuple[str
         result = run_case(name, out, fast)
         log(f"validation: {name}: {result.verdict} ({result.measured}; target {result.target})", quiet=quiet)
         results.append(result)
+    if cases is not None:
+        return merge_report(results, out / "validation.md", fast=fast, command=command)
     return write_report(results, out / "validation.md", fast=fast, command=command)
 
 

@@ -46,15 +46,16 @@ def bar_modulus(kn: float, lam: float) -> tuple[float, float, np.ndarray, np.nda
     scene = disk_scene(np.column_stack([x, np.zeros(DISKS)]), R, mat,
                        velocities=np.column_stack([2e-4 * mode, np.zeros(DISKS)]), gravity=(0.0, 0.0),
                        domain=(-0.5, -0.5, 0.5, 0.5))
-    scene.bonds = BondSpec(at=2e-6, normal_stiffness=kn, shear_stiffness=kn / 3, tensile_strength=1e6,
-                           shear_strength=1e6, radius_multiplier=lam, gap=3e-5)
+    scene.bonds = BondSpec(at=2e-6, normal_stiffness=kn, shear_stiffness=kn / 3, tensile_strength=5e4,
+                           shear_strength=5e4, radius_multiplier=lam, gap=3e-5)
     engine = shared_engine(EngineConfig(particles=512, primitives=64, bodies=4, cells=1 << 15, serial=True,
                                         bonds=True, clumps=False))
     engine.load(scene, StepOptions(dt_fraction=0.01))
-    # sample 1/60 of the expected period: about 25 periods in 1500 samples
-    expected = 2 * DISKS * spacing / math.sqrt(kn * spacing * (4 / 3 * math.pi * R**3 * DENSITY)
-                                               / (spacing * 2 * lam * R * 2 * R))
-    every = max(1, int(expected / 60 / engine.dt))
+    # 20 samples per expected period: some 75 periods in 1500 samples, 150 zero crossings to time them by
+    mass = 4 / 3 * math.pi * R**3 * DENSITY
+    rho = mass / (spacing * 2 * lam * R * 2 * R)  # one disk per spacing over the bond's section
+    expected = 2 * DISKS * spacing / math.sqrt(kn * spacing / rho)
+    every = max(1, int(expected / 20 / engine.dt))
     times, lengths = [], []
     for _ in range(1500):
         engine.step(every)
@@ -64,8 +65,6 @@ def bar_modulus(kn: float, lam: float) -> tuple[float, float, np.ndarray, np.nda
     if engine.counters()["bonds_made"] != DISKS - 1:
         raise RuntimeError(f"the bar made {engine.counters()['bonds_made']} bonds, not {DISKS - 1}")
     period = _period(np.array(lengths[10:]), every * engine.dt)
-    mass = 4 / 3 * math.pi * R**3 * DENSITY
-    rho = mass / (spacing * 2 * lam * R * 2 * R)
     length = np.array(lengths)
     return rho * (2 * DISKS * spacing / period) ** 2, kn * spacing, np.array(times), length - length.mean()
 
@@ -79,7 +78,7 @@ def run(out: Path, fast: bool) -> CaseResult:
         error = (measured - theory) / theory
         worst = max(worst, abs(error))
         rows.append(f"| {kn:.3g} | {lam:g} | {theory / 1e6:.4f} | {measured / 1e6:.4f} | {100 * error:+.2f} % |")
-        ax.plot(1e3 * t[:200], 1e6 * stretch[:200], label=f"k_n {kn:.2g} Pa/m, lambda {lam:g}")
+        ax.plot(1e3 * t[:100], 1e6 * stretch[:100], label=f"k_n {kn:.2g} Pa/m, lambda {lam:g}")
     ax.legend()
     plot = save_figure(fig, out / "validation_bonded.png")
     details = ["| k_n (Pa/m) | radius multiplier | theory E = k_n s (MPa) | measured E (MPa) | error |",

@@ -57,6 +57,50 @@ def write_report(results: list[CaseResult], path: Path, *, fast: bool, command: 
     return path
 
 
+def merge_report(results: list[CaseResult], path: Path, *, fast: bool, command: str | None = None) -> Path:
+    """Put ``results`` into the report at ``path``: each case's summary row and section replaced where the
+    report has one (by title), else added; the other cases stay as they are. No report yet: a new one."""
+    path = Path(path)
+    if not path.is_file():
+        return write_report(results, path, fast=fast, command=command)
+    fresh = path.with_suffix(".md.part")
+    write_report(results, fresh, fast=fast, command=command)
+    new = fresh.read_text().splitlines()
+    fresh.unlink()
+    old = path.read_text().splitlines()
+    for r in results:
+        row = next(line for line in new if line.startswith(f"| {r.title} |"))
+        rows = [i for i, line in enumerate(old) if line.startswith("| ") and " | **" in line and "## " not in line]
+        first_section = next((i for i, line in enumerate(old) if line.startswith("## ")), len(old))
+        rows = [i for i in rows if i < first_section]
+        mine = [i for i in rows if old[i].startswith(f"| {r.title} |")]
+        if mine:
+            old[mine[0]] = row
+        else:
+            old.insert(rows[-1] + 1 if rows else first_section, row)
+        section = _section(new, r.title)
+        start = next((i for i, line in enumerate(old) if line == f"## {r.title}"), None)
+        if start is None:
+            old += [""] + section
+        else:
+            end = next((i for i in range(start + 1, len(old)) if old[i].startswith("## ")), len(old))
+            while end > start + 1 and old[end - 1] == "":
+                end -= 1
+            old[start:end] = section
+    tmp = path.with_suffix(".md.tmp")
+    tmp.write_text("\n".join(old) + "\n")
+    tmp.replace(path)
+    return path
+
+
+def _section(lines: list[str], title: str) -> list[str]:
+    start = lines.index(f"## {title}")
+    end = next((i for i in range(start + 1, len(lines)) if lines[i].startswith("## ")), len(lines))
+    while end > start + 1 and lines[end - 1] == "":
+        end -= 1
+    return lines[start:end]
+
+
 def _inside(child: Path, parent: Path) -> bool:
     try:
         Path(child).resolve().relative_to(Path(parent).resolve())

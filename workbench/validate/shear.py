@@ -8,6 +8,7 @@ normal stress measured on the shear plane). A frictional material's envelope is 
 the origin, so the two ranges' angles agree (target: within 2 deg). Part 2: the same soil under the Luding
 law (unloading over loading stiffness 2) at adhesion ratios kc/k1 from 0 up; the envelope's intercept (the
 cohesion) rises with the ratio (target: every step up raises it). Every test starts from one settled bed.
+Fast mode runs part 1 only (six tests).
 """
 from __future__ import annotations
 
@@ -28,14 +29,13 @@ TOLERANCE_DEG = 2.0
 WHICH = "residual"
 
 
-def base_spec(fast: bool):
+def base_spec():
     import yaml
 
     from workbench.lab.shear_box import read_spec
 
     spec = read_spec(yaml.safe_load(DESIGN.read_text()), str(DESIGN))
-    return spec if not fast else replace(spec, shear_displacement=0.6 * spec.shear_displacement,
-                                         samples=int(0.6 * spec.samples))
+    return spec
 
 
 def run(out: Path, fast: bool) -> CaseResult:
@@ -43,13 +43,24 @@ def run(out: Path, fast: bool) -> CaseResult:
     from workbench.lab.shear_box import shear_series
 
     started = time.perf_counter()
-    spec = base_spec(fast)
+    spec = base_spec()
+    fig, ax = figure("Direct shear box: Mohr-Coulomb envelopes", "normal stress (kPa)", f"{WHICH} shear stress (kPa)")
+    cohesion = []
+    for ratio in (() if fast else ADHESION):
+        luding = replace(spec, normal="luding", normal_stresses=COHESION_STRESSES,
+                         overrides=tuple(sorted(dict(spec.overrides, unloading_ratio=UNLOADING,
+                                                     adhesion_ratio=ratio).items())))
+        c_tests, c_fits = shear_series(luding)
+        fit = c_fits[WHICH]
+        cohesion.append((ratio, fit))
+        s = np.array([t["indices"]["normal_stress"] for t in c_tests])
+        tau = np.array([t["indices"][f"{WHICH}_shear_stress"] for t in c_tests])
+        ax.plot(s / 1e3, tau / 1e3, "s", label=f"luding kc/k1 {ratio:g}: c {fit['cohesion'] / 1e3:.2f} kPa")
     tests, _ = shear_series(replace(spec, normal_stresses=LOW + HIGH))
     points = [t["indices"] for t in tests]
     fits = {name: mohr_coulomb([p["normal_stress"] for p in part], [p[f"{WHICH}_shear_stress"] for p in part])
             for name, part in (("low", points[:3]), ("high", points[3:]))}
     gap = abs(fits["low"]["friction_angle"] - fits["high"]["friction_angle"])
-    fig, ax = figure("Direct shear box: Mohr-Coulomb envelopes", "normal stress (kPa)", f"{WHICH} shear stress (kPa)")
     rows = []
     for name, part in (("low", points[:3]), ("high", points[3:])):
         f = fits[name]
@@ -62,20 +73,9 @@ def run(out: Path, fast: bool) -> CaseResult:
             rows.append(f"| {name} | {p['normal_stress_target'] / 1e3:g} | {p['normal_stress'] / 1e3:.3f} "
                         f"({100 * p['normal_stress_error']:+.1f} %) | {p['peak_shear_stress'] / 1e3:.3f} | "
                         f"{p['residual_shear_stress'] / 1e3:.3f} +- {p['residual_shear_stress_sd'] / 1e3:.3f} |")
-    cohesion = []
-    for ratio in (ADHESION[::2] if fast else ADHESION):
-        luding = replace(spec, normal="luding", normal_stresses=COHESION_STRESSES,
-                         overrides=tuple(sorted(dict(spec.overrides, unloading_ratio=UNLOADING,
-                                                     adhesion_ratio=ratio).items())))
-        c_tests, c_fits = shear_series(luding)
-        fit = c_fits[WHICH]
-        cohesion.append((ratio, fit))
-        s = np.array([t["indices"]["normal_stress"] for t in c_tests])
-        tau = np.array([t["indices"][f"{WHICH}_shear_stress"] for t in c_tests])
-        ax.plot(s / 1e3, tau / 1e3, "s", label=f"luding kc/k1 {ratio:g}: c {fit['cohesion'] / 1e3:.2f} kPa")
     ax.legend(fontsize=8)
     plot = save_figure(fig, out / "validation_shear.png")
-    rising = all(b[1]["cohesion"] > a[1]["cohesion"] for a, b in zip(cohesion, cohesion[1:]))
+    rising = all(b[1]["cohesion"] > a[1]["cohesion"] for a, b in zip(cohesion, cohesion[1:]))  # fast: not run
     passed = gap <= TOLERANCE_DEG and rising
     c_rows = [f"| {r:g} | {f['cohesion'] / 1e3:.3f} +- {f['cohesion_error'] / 1e3:.3f} | "
               f"{f['friction_angle']:.2f} +- {f['friction_angle_error']:.2f} | {f['fit_r2']:.3f} |"
@@ -94,7 +94,7 @@ def run(out: Path, fast: bool) -> CaseResult:
         f"{spec.shear_displacement * 1e3:g} mm at {spec.shear_speed * 1e3:g} mm/s under a dead-weight cap. "
         f"Residual stress: mean over the last 30 % of the displacement (+- its sd); fit errors are standard errors. "
         f"Angle difference between the ranges {gap:.2f} deg; cohesion rising with adhesion: "
-        f"{'yes' if rising else 'no'}.",
+        f"{('yes' if rising else 'no') if cohesion else 'not run (fast mode: the friction ranges only)'}.",
     ]
     steps = " -> ".join(f"{f['cohesion'] / 1e3:.2f}" for _, f in cohesion)
     measured = (f"phi {fits['low']['friction_angle']:.1f} / {fits['high']['friction_angle']:.1f} deg "
