@@ -84,3 +84,42 @@ def test_the_brazilian_disc_splits_at_two_f_over_pi_d_t(tmp_path):
     assert m["split"] and m["bonds_broken"] > 0 and m["bonds_made"] > 100
     assert m["tensile_strength"] == pytest.approx(2 * m["peak_force"] / (3.141592653589793 * 0.064 * 0.008))
     assert m["bonds_broken"] == sum(v for k, v in m.items() if k.startswith("bonds_broken_"))
+
+
+def _spec(**changes):
+    from dataclasses import replace
+
+    from workbench.lab.shear_box import read_spec
+
+    return replace(read_spec(yaml.safe_load(SHEAR.read_text()), str(SHEAR)), **changes)
+
+
+def test_the_box_scene_has_fixed_and_moving_halves_with_lips_and_a_heavy_cap():
+    import numpy as np
+
+    from workbench.lab.shear_box import G, cap_load, build_scene
+
+    spec = _spec()
+    position = np.array([[0.05, -0.02], [0.10, 0.01], [0.15, 0.02]])
+    radius = np.full(3, 0.004)
+    cap_mass, t = cap_load(spec, 10e3, position, radius)
+    soil_above = 2 * 4 / 3 * np.pi * 0.004**3 * 2600.0
+    assert t == pytest.approx(0.008) and (cap_mass + soil_above) * G == pytest.approx(10e3 * spec.length * t)
+    scene = build_scene(spec, position, radius, cap=(0.05, 0.001), cap_mass=cap_mass, moving=True)
+    assert scene.body_names == ["lower", "upper"] and scene.n_particles == 4
+    assert scene.body_motion[0].tolist() == [0.0] * 10 and scene.body_motion[1, 4] == spec.shear_speed
+    lower = scene.prim_data[scene.prim_body == 0]
+    upper = scene.prim_data[scene.prim_body == 1]
+    assert [spec.length, 0.0, spec.length + spec.lip, 0.0, 0.0] in lower.tolist()  # lip right of the lower half
+    assert [-spec.lip, 0.0, 0.0, 0.0, 0.0] in upper.tolist()  # lip left of the upper half
+    assert scene.mass[3] == cap_mass and scene.inertia[3] > 100 * cap_mass * spec.length**2 / 12  # no tilting
+    cap = scene.pebble_owner == 3
+    assert scene.pebble_radius[cap].min() == 0.001
+    xs = scene.pebble_offset[cap, 0] + scene.position[3, 0]
+    assert xs.min() - 0.001 > 0 and xs.max() + 0.001 < spec.length  # inside the box
+    walls, cap_material = scene.materials[1], scene.materials[2]
+    assert walls.friction == 0.0 and scene.pairs[(0, 1)].friction == 0.0  # smooth box walls
+    assert scene.pairs[(0, 2)].friction == scene.pairs[(0, 0)].friction > 0  # the cap grips like the soil
+    assert cap_material.name == "cap" and scene.material[3] == 2
+    with pytest.raises(Exception, match="below what the soil above the shear plane weighs"):
+        cap_load(spec, 1.0, position, radius)

@@ -277,6 +277,19 @@ def _fill(spec: ShearBoxSpec, dt_fraction: float) -> tuple[np.ndarray, np.ndarra
 
 
 # ------------------------------------------------------------------------------------------ one test
+def cap_load(spec: ShearBoxSpec, sigma: float, position: np.ndarray, radius: np.ndarray) -> tuple[float, float]:
+    """The cap's mass, so that it and the soil above the shear plane weigh sigma L t, and the slice
+    thickness t (sphere masses: the mean volume-equivalent diameter, the mean disk diameter)."""
+    mass, _ = disk_mass(radius, _materials(spec)[0][0].density)
+    thickness = float(np.mean(2 * np.asarray(radius)))
+    above = float(mass[np.asarray(position)[:, 1] > 0.0].sum())
+    cap_mass = sigma * spec.length * thickness / G - above
+    if cap_mass <= 0.0:
+        raise UserError(f"normal stress {sigma:g} Pa is below what the soil above the shear plane weighs by itself "
+                        f"({above * G / (spec.length * thickness):.4g} Pa): raise it, or lower box.fill_height")
+    return cap_mass, thickness
+
+
 def shear_test(spec: ShearBoxSpec, sigma: float, bed: tuple[np.ndarray, np.ndarray], quiet: bool = True) -> dict:
     """One shear test at normal stress ``sigma`` on ``bed``: the curve (displacement, shear and normal
     stress, cap rise) and its indices."""
@@ -285,12 +298,7 @@ def shear_test(spec: ShearBoxSpec, sigma: float, bed: tuple[np.ndarray, np.ndarr
     position, radius = bed
     n = len(radius)
     mass, _ = disk_mass(radius, _materials(spec)[0][0].density)
-    thickness = float(np.mean(2 * radius))  # sphere masses: the slice is the mean volume-equivalent diameter
-    above = float(mass[position[:, 1] > 0.0].sum())
-    cap_mass = sigma * spec.length * thickness / G - above
-    if cap_mass <= 0.0:
-        raise UserError(f"normal stress {sigma:g} Pa is below what the soil above the shear plane weighs by itself "
-                        f"({above * G / (spec.length * thickness):.4g} Pa): raise it, or lower box.fill_height")
+    cap_mass, thickness = cap_load(spec, sigma, position, radius)
     rc = 0.25 * spec.diameter
     cap = (float((position[:, 1] + radius).max()) + rc + 1e-5, rc)
     options = StepOptions(dt_fraction=spec.dt_fraction)
@@ -395,4 +403,4 @@ def plot(tests: list[dict], fits: dict | None, path: Path, title: str) -> Path:
     return path
 
 
-__all__ = ["ShearBoxSpec", "build_scene", "fill_bed", "read_spec", "run_file", "shear_series", "shear_test"]
+__all__ = ["ShearBoxSpec", "build_scene", "cap_load", "fill_bed", "read_spec", "run_file", "shear_series", "shear_test"]
