@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from kernels.scene import SEGMENT, PairSpec, Scene, disk_mass
+from kernels.scene import SEGMENT, Scene, disk_mass
 from workbench.analysis.strength import brazilian_tensile_strength, interval_forces
 from workbench.errors import UserError
 from workbench.lab import Reader
@@ -93,7 +93,7 @@ def build_scene(p: dict[str, Any], position: np.ndarray) -> Scene:
         prim_data=np.array([list(s) + [0.0] for s in segs]), prim_body=np.array([0, 1], np.int32),
         body_motion=motion, body_material=np.ones(2, np.int32), body_names=["bottom", "top"],
         materials=[p["soil"], get_material(p["wall_material"])],
-        pairs={(0, 0): pair_spec(p["material"], p["material"]) or PairSpec(),
+        pairs={(0, 0): pair_spec(p["material"], p["material"]),
                (0, 1): pair_spec(p["material"], p["wall_material"])},
         gravity=(0.0, 0.0), domain=(-big, -big, big, big), bonds=p["bonds"])
 
