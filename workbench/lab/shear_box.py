@@ -14,7 +14,7 @@ Normal stress: dead weight. The engine moves its bodies by prescribed motions on
 function of time, kernels/bodies.py), so a servo-controlled platen is not available to a run; a free cap of
 the right mass is what a lab shear box does with a hanger, it holds the load exactly on average whatever the
 soil's dilation, and it leaves the cap free to rise and fall (its travel is the dilatancy). The cap's
-moment of inertia is raised a thousandfold so it does not tilt (a guided cap). Its weight is set so that cap
+moment of inertia is raised a millionfold so it does not tilt (a guided cap). Its weight is set so that cap
 plus soil above the plane weigh sigma L t (L the box length, t the slice thickness); the normal stress
 reported is measured on the shear plane: the lower half's vertical load less the weight of the soil below
 the plane, over L t. It falls short of the target by what wall friction in the upper half carries.
@@ -43,7 +43,7 @@ G = 9.81
 KEYS = ("material", "overrides", "wall_material", "size", "contact", "box", "normal_stresses", "shear_speed",
         "shear_displacement", "samples", "random_seed", "dt_fraction")
 REST_SPEED = 0.005  # m/s: a bed is at rest when no disk moves faster
-CAP_INERTIA = 1000.0  # the cap's moment of inertia over a free bar's (no tilting)
+CAP_INERTIA = 1e6  # the cap's moment of inertia over a free bar's (no tilting)
 SETTLE_MAX = 3.0  # s
 
 

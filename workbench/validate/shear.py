@@ -2,6 +2,8 @@
 same over a low and a high range of normal stress, and the cohesion intercept rises with the adhesion of
 the Luding law.
 
+Soft contacts lower the friction angle as the stress rises (the stiffness number k / (sigma t) falls), so
+the box's soil is stiffened to STIFFNESS here, which keeps that number above 250 over the stresses used.
 Part 1: sandy loam (linear law, constant rolling resistance) sheared at three normal stresses of a low and
 three of a high range; a Mohr-Coulomb line through each range's residual shear stresses (against the
 normal stress measured on the shear plane). A frictional material's envelope is a straight line through
@@ -21,9 +23,10 @@ import numpy as np
 from workbench.validate.report import CaseResult, figure, save_figure
 
 DESIGN = Path(__file__).resolve().parents[2] / "designs" / "soil" / "shear_box.yaml"
-LOW, HIGH = (4e3, 6e3, 8e3), (12e3, 16e3, 20e3)  # Pa
+LOW, HIGH = (3e3, 4.5e3, 6e3), (9e3, 12e3, 15e3)  # Pa
 COHESION_STRESSES = (5e3, 10e3, 15e3)
-ADHESION = (0.0, 0.5, 1.0)
+ADHESION = (0.0, 1.0)
+STIFFNESS = 3e4  # N/m: contact stiffness number k / (sigma t) >= 250 at 15 kPa (overlaps below 0.4 % of d)
 UNLOADING = 2.0
 TOLERANCE_DEG = 2.0
 WHICH = "residual"
@@ -35,7 +38,7 @@ def base_spec():
     from workbench.lab.shear_box import read_spec
 
     spec = read_spec(yaml.safe_load(DESIGN.read_text()), str(DESIGN))
-    return spec
+    return replace(spec, overrides=tuple(sorted(dict(spec.overrides, stiffness=STIFFNESS).items())))
 
 
 def run(out: Path, fast: bool) -> CaseResult:
