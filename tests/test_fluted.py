@@ -10,13 +10,13 @@ import pytest
 import yaml
 
 from workbench.analysis.dosing import (
-    counting_cv, cv_percent, dosing_indices, excess_cv, flute_fill_ratio, slice_depth, spectrum_peak, staggered,
+    batch_se, cv_percent, dosing_indices, flow_spectrum, flute_fill_ratio, flute_line, slice_depth, staggered,
     windowed_flow,
 )
 from workbench.cli import main
 from workbench.errors import UserError
 from workbench.geometry.generators import generate_part
-from workbench.geometry.generators.fluted_roller import flute_pockets
+from workbench.geometry.generators.fluted_roller import flute_pockets, largest_granule
 from workbench.materials import get_material, material_info
 
 REPO = Path(__file__).resolve().parents[1]
@@ -48,6 +48,31 @@ def test_deeper_flutes_hold_more():
     areas = [sum(p.area for p in flute_pockets(generate_part("fluted_roller", {"flute_depth": d}).parameters)[0])
              for d in (0.003, 0.004, 0.005)]
     assert areas[0] < areas[1] < areas[2]
+
+
+def test_default_tongue_ends_past_the_lowest_point_over_a_wide_outlet():
+    # a tongue reaching far up the rising side drags a packed layer along it into an outlet a couple of
+    # granules wide, which buffers the flow and smooths the flute pulses away; the default lip sits just past
+    # the lowest point and the outlet takes four of the design's 3.5 mm granules abreast
+    part = generate_part("fluted_roller", {})
+    assert -105 <= math.degrees(part.parameters["tongue_end_angle"]) <= -95
+    y, left, right = part.release_line
+    assert right - left >= 4 * 0.0035
+
+
+def test_the_design_feeds_its_hopper_well_below_the_rim():
+    # granules fed at the brim of a full hopper are bumped over its walls and fall outside the meter (the
+    # run stops: a granule left the domain without crossing the release line); the inlet keeps two granules
+    # and more below the rim
+    from workbench.config import load_design
+    from workbench.scene import part_for_design
+
+    design = load_design(DESIGN)
+    part = part_for_design(design)[0]
+    rim = max(p[1] for body in part.bodies if body.name == "hopper" for prim in body.primitives
+              for p in prim.endpoints)
+    top = max(y for _, y in design.granular.inlet.region)
+    assert rim - top >= 2 * largest_granule(design.granular)
 
 
 def test_dxf_round_trip(tmp_path):
@@ -101,50 +126,85 @@ def test_windowed_flow_and_cv_of_a_known_series():
     assert cv_percent(flows) == pytest.approx(100 * math.sqrt(4 / 3) / 2)
 
 
-def test_spectrum_peak_finds_the_pulse_frequency():
+def _pulsed(rng, rate, f, t1, depth):
+    """A Poisson stream of ``rate`` per second whose intensity pulses by ``depth`` at ``f`` Hz, on [0, t1]."""
+    n = rng.poisson((1 + depth) * rate * t1)
+    cand = np.sort(rng.uniform(0.0, t1, n))
+    return cand[rng.uniform(0, 1 + depth, n) < 1 + depth * np.cos(2 * np.pi * f * cand)]
+
+
+def _even(rng, rate, t1):
+    """An even stream, like granules leaving a packed bed one after another: a lattice of ``rate`` per second
+    with each release jittered by up to a fifth of the spacing."""
+    lattice = np.arange(0.0, t1, 1 / rate)
+    return np.sort(lattice + rng.uniform(-0.2, 0.2, len(lattice)) / rate)
+
+
+def test_flute_line_finds_the_pulse_frequency():
     rng = np.random.default_rng(3)
     f = 5.0  # flutes dump a burst every 0.2 s, spread by 20 ms
     bursts = np.arange(0.0, 20.0, 1 / f)
     times = np.sort(np.concatenate([b + rng.normal(0.0, 0.02, 6) for b in bursts]))
-    peak = spectrum_peak(times, np.ones(len(times)), 1.0, 19.0, 1 / 80, 0.75)
-    assert peak == pytest.approx(f, abs=1 / 18)
+    line = flute_line(times, np.ones(len(times)), 1.0, 19.0, f)
+    assert line["frequency"] == pytest.approx(f, abs=1 / 18)
+    assert line["prominence"] > line["threshold"] == pytest.approx(math.log(90 / 0.01), abs=0.2)
 
 
-def test_spectrum_peak_needs_granules_per_flute_passage():
+def test_an_even_stream_has_no_flute_line_though_its_spectrum_rises():
+    # granules leaving evenly at 70 /s, no pulsation: the spectrum's largest ordinate overall lies far above
+    # the flute frequency (the even stream's power grows toward its granule rate), and the band around
+    # z n / 60 shows no line beyond the threshold
+    f, t0, t1 = 5.0, 1.0, 9.0
+    hits = 0
+    for seed in range(20):
+        times = _even(np.random.default_rng(seed), 70.0, t1)
+        ones = np.ones(len(times))
+        line = flute_line(times, ones, t0, t1, f)
+        hits += line["prominence"] > line["threshold"]
+        freqs, power = flow_spectrum(times, ones, t0, t1, 100.0)
+        assert freqs[np.argmax(power)] == pytest.approx(70.0, abs=1.0)
+        # binned at 1/16 of the flute period (80 Hz sampling), the 70 Hz line folds to 10 Hz, near the band
+        binned = windowed_flow(times, ones, t0, t1, 1 / (16 * f))
+        folded = np.abs(np.fft.rfft((binned - binned.mean()) * np.hanning(len(binned)))) ** 2
+        assert np.fft.rfftfreq(len(binned), 1 / (16 * f))[np.argmax(folded)] == pytest.approx(10.0, abs=0.5)
+    assert hits <= 2
+
+
+def test_flute_line_needs_granules_per_flute_passage():
     # a Poisson stream pulsing 30 % at 5 Hz over 3 s: at 40 granules/s (8 per flute passage) the line is
-    # often lost in the counting floor, at 400 /s it is found every time
+    # mostly below the threshold, at 400 /s it passes every time
     f, t0, t1 = 5.0, 1.0, 4.0
 
     def found(rate, seed):
-        rng = np.random.default_rng(seed)
-        n = rng.poisson(1.3 * rate * t1)
-        cand = np.sort(rng.uniform(0.0, t1, n))
-        times = cand[rng.uniform(0, 1.3, n) < 1 + 0.3 * np.cos(2 * np.pi * f * cand)]
-        return abs(spectrum_peak(times, np.ones(len(times)), t0, t1, 1 / (16 * f), 0.75) - f) <= 1 / (t1 - t0)
+        times = _pulsed(np.random.default_rng(seed), rate, f, t1, 0.3)
+        line = flute_line(times, np.ones(len(times)), t0, t1, f)
+        return abs(line["frequency"] - f) <= 1 / (t1 - t0) and line["prominence"] > line["threshold"]
 
-    assert sum(found(40.0, s) for s in range(20)) < 15
+    assert sum(found(40.0, s) for s in range(20)) < 10
     assert all(found(400.0, s) for s in range(20))
 
 
-def test_counting_cv_of_a_poisson_stream_and_of_a_pulsed_one():
-    rng = np.random.default_rng(5)
-    f, t0, t1, w = 5.0, 0.0, 40.0, 0.05
-    plain = np.sort(rng.uniform(t0, t1, 4000))  # 5 releases per window on average, no pulsation
-    masses = rng.uniform(0.5, 1.5, len(plain))
-    # sqrt(E[m^2] / (n E[m]^2)) with n = 5: sqrt((13/12) / 5) = 46.5 %, and the windows' CV is about that
-    counting = counting_cv(plain, masses, t0, t1, w)
-    assert counting == pytest.approx(100 * math.sqrt((13 / 12) / 5), rel=0.05)
-    assert cv_percent(windowed_flow(plain, masses, t0, t1, w)) == pytest.approx(counting, rel=0.1)
-    # a Poisson stream at 2000 /s pulsing 50 % at 5 Hz: quarter-period windows from a crest see
-    # 1 +- 0.5 * 2 / pi, a CV of 31.8 %, on top of 10 % counting noise
-    n = rng.poisson(3000.0 * (t1 - t0))
-    cand = np.sort(rng.uniform(t0, t1, n))
-    pulsed = cand[rng.uniform(0, 1.5, n) < 1 + 0.5 * np.cos(2 * np.pi * f * cand)]
-    ones = np.ones(len(pulsed))
-    assert counting_cv(pulsed, ones, t0, t1, w) == pytest.approx(10.0, rel=0.05)
-    excess = excess_cv(cv_percent(windowed_flow(pulsed, ones, t0, t1, w)), counting_cv(pulsed, ones, t0, t1, w))
-    assert excess == pytest.approx(100 * 0.5 * 2 / math.pi, rel=0.1)
-    assert excess_cv(10.0, 20.0) == 0.0 and math.isnan(excess_cv(float("nan"), 1.0))
+def test_batch_se_of_a_poisson_stream():
+    # a Poisson stream of 20 releases per batch, 400 batches: relative SE of the mean 1 / sqrt(8000)
+    rng = np.random.default_rng(7)
+    times = np.sort(rng.uniform(0.0, 40.0, 8000))
+    assert batch_se(times, np.ones(len(times)), 0.0, 40.0, 0.1) == pytest.approx(1 / math.sqrt(8000), rel=0.1)
+    assert math.isnan(batch_se(times, np.ones(len(times)), 0.0, 0.25, 0.1))
+
+
+def test_stagger_lowers_the_pulsation_cv_only_of_a_pulsed_stream():
+    # the staggered meter against the same two-row split in phase: a stream pulsing 50 % at the flute
+    # frequency comes out steadier staggered; one without pulsation the same within counting noise
+    f, t1 = 5.0, 41.0
+    kwargs = dict(t0=1.0, t1=t1, revolutions=20.0, rpm=30.0, flute_count=10, depth=0.004, working_length=0.03,
+                  window=1.0, stagger=0.5)
+    rng = np.random.default_rng(11)
+    pulsed = _pulsed(rng, 400.0, f, t1, 0.5)
+    m = dosing_indices(pulsed, np.full(len(pulsed), 1e-3), **kwargs)
+    assert m["pulsation_cv"] < 0.6 * m["pulsation_cv_in_phase"]
+    plain = np.sort(rng.uniform(0.0, t1, len(pulsed)))
+    m = dosing_indices(plain, np.full(len(plain), 1e-3), **kwargs)
+    assert m["pulsation_cv"] == pytest.approx(m["pulsation_cv_in_phase"], rel=0.1)
 
 
 def test_stagger_by_half_a_pitch_halves_the_pulse_period():
@@ -264,7 +324,7 @@ def test_flow_strip_under_each_fluted_panel():
 # ------------------------------------------------------------------------------ validation case, setup
 def test_validation_runs_are_valid_designs():
     from workbench.scene import part_for_design
-    from workbench.validate.fluted import DEPTH_RPM, DEPTHS, HIGH_SPEEDS, LOW_SPEEDS, TURNS, meter_design
+    from workbench.validate.fluted import DEPTH_RPM, DEPTH_TURNS, DEPTHS, HIGH_SPEEDS, LOW_SPEEDS, TURNS, meter_design
 
     for rpm in LOW_SPEEDS + HIGH_SPEEDS:
         design = meter_design(rpm, TURNS)
@@ -272,5 +332,6 @@ def test_validation_runs_are_valid_designs():
         assert design.analysis.transient == pytest.approx(1.0)
         assert design.granular.inlet.rate >= 4.0 * rpm  # faster than the roller takes: a full hopper
     for depth in DEPTHS:
-        design = meter_design(DEPTH_RPM, TURNS, overrides=(f"part.parameters.flute_depth={depth * 1000:g} mm",))
+        design = meter_design(DEPTH_RPM, DEPTH_TURNS, overrides=(f"part.parameters.flute_depth={depth * 1000:g} mm",))
         assert part_for_design(design)[0].parameters["flute_depth"] == pytest.approx(depth)
+        assert design.run.duration == pytest.approx(1.0 + DEPTH_TURNS * 60.0 / DEPTH_RPM)
