@@ -72,7 +72,7 @@ def test_the_shear_box_holds_its_normal_stress_and_shears(tmp_path):
     assert abs(test["normal_stress_error"]) < 0.15
     assert 0.2 * test["normal_stress"] < test["peak_shear_stress"] < test["normal_stress"]
     assert "peak_friction_angle" not in metrics  # one normal stress: no envelope
-    assert (tmp_path / "shear_box.png").is_file() and len((tmp_path / "series.csv").read_text().splitlines()) == 24
+    assert (tmp_path / "shear_box.png").is_file() and len((tmp_path / "series.csv").read_text().splitlines()) == 1 + 24
 
 
 @pytest.mark.heavy

@@ -40,6 +40,7 @@ def test_validate_case_replaces_only_its_section(tmp_path, monkeypatch):
     assert main(["validate", "--case", "nonsense", "--out", "docs"]) == 2
 
 
+@pytest.mark.heavy
 def test_bonded_bar_modulus_is_within_five_percent():
     from workbench.validate.bonded import TOLERANCE, bar_modulus
 
