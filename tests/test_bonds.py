@@ -141,6 +141,7 @@ def _period(signal, dt):
     return 2 * dt * np.mean(np.diff(crossings))
 
 
+@pytest.mark.heavy  # builds engine kernels of its own (a minute or more on a cold cache)
 def test_a_bonded_pair_vibrates_at_the_beam_frequencies():
     """Two disks 20 um apart (their contact never closes), bonded: axial mode sqrt(k_n A / m*), bending mode
     sqrt(2 k_n I / I_disk) for equal disks spinning opposite ways."""
@@ -163,6 +164,7 @@ def test_a_bonded_pair_vibrates_at_the_beam_frequencies():
         assert _period(np.array(samples[5:]), 2 * eng.dt) == pytest.approx(expected, rel=0.01)
 
 
+@pytest.mark.heavy  # builds engine kernels of its own (a minute or more on a cold cache)
 def test_a_bonded_bar_has_the_modulus_of_its_bond_stiffness():
     """A free chain of 20 disks, bonded with a 20 um gap, set ringing in its first axial mode: E from the
     period (a free-free bar: T = 2 L / c, c = sqrt(E/rho)) equals k_n times the disk spacing."""
@@ -190,6 +192,7 @@ def test_a_bonded_bar_has_the_modulus_of_its_bond_stiffness():
     assert modulus == pytest.approx(KN * spacing, rel=0.05)
 
 
+@pytest.mark.heavy  # builds engine kernels of its own (a minute or more on a cold cache)
 def test_a_bond_breaks_in_tension_or_by_its_pair_leaving_the_lists():
     from kernels.bonds import drain
 
@@ -227,6 +230,7 @@ def test_bond_parameters_that_would_stretch_past_the_skin_are_refused():
         eng.load(scene)
 
 
+@pytest.mark.heavy  # builds engine kernels of its own (a minute or more on a cold cache)
 def test_a_scene_may_name_the_pairs_to_bond():
     mat = material(density=2000.0, stiffness=1e4, restitution=0.5, friction=0.5)
     scene = disk_scene([[-2 * R, 0.0], [0.0, 0.0], [2 * R, 0.0]], R, mat, **world())

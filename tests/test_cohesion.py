@@ -176,6 +176,7 @@ def _hanging_pair(pull: float):
     return -gap, st["velocity"][1, 1]
 
 
+@pytest.mark.heavy  # builds engine kernels of its own (a minute or more on a cold cache)
 def test_a_hanging_pair_holds_below_the_pull_off_force_and_parts_above_it():
     overlap, v = _hanging_pair(0.85)
     assert overlap > 0.0 and abs(v) < 1e-6
@@ -183,6 +184,7 @@ def test_a_hanging_pair_holds_below_the_pull_off_force_and_parts_above_it():
     assert overlap < 0.0 and v < 0.0
 
 
+@pytest.mark.heavy  # builds engine kernels of its own (a minute or more on a cold cache)
 def test_a_design_chooses_luding_and_its_material_parameters(tmp_path):
     from workbench.config.loading import load_design
     from workbench.run import run_design
@@ -210,6 +212,7 @@ def test_a_design_chooses_luding_and_its_material_parameters(tmp_path):
     assert overlap == pytest.approx((1 - 1 / 5) * 1.5e-4, rel=1e-6)
 
 
+@pytest.mark.heavy  # builds engine kernels of its own (a minute or more on a cold cache)
 def test_coulomb_and_rolling_limits_use_the_normal_force_clipped_at_zero():
     """The tangential and rolling laws see F_n as for any normal law: a contact in net tension (on the
     adhesive branch) slides and rolls without resistance, a compressed one is capped at mu F_n."""

@@ -70,6 +70,7 @@ def _two_disk_design(tmp_path: Path, parameters: dict) -> Path:
     return path
 
 
+@pytest.mark.heavy  # builds engine kernels of its own (a minute or more on a cold cache)
 def test_a_law_module_in_the_tests_runs_from_a_design_and_settles_at_the_pull_off_overlap(tmp_path):
     from workbench.config.loading import load_design
     from workbench.run import run_design
