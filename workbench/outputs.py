@@ -284,7 +284,12 @@ class MetricsFile(Writer):
 
 
 def record_writers(folder: Path, sim) -> list[Writer]:
-    return [TimeSeries(folder, sim), Releases(folder, sim), FinalState(folder, sim)]
+    writers = [TimeSeries(folder, sim), Releases(folder, sim), FinalState(folder, sim)]
+    if sim.engine.bonds:  # broken bonds over time and where (workbench.analysis.tillage_bonds)
+        from workbench.analysis.tillage_bonds import BondBreaks
+
+        writers.append(BondBreaks(folder, sim))
+    return writers
 
 
 def read_sensors(folder: Path):

@@ -31,6 +31,8 @@ class Sensors:
     last_time: float = 0.0
     next_inlet: int = 0  # index of the next scheduled inlet seed
     inlet_backlog: list[int] = field(default_factory=list)  # due inlet seeds waiting for room
+    bond_breaks: list[tuple] = field(default_factory=list)  # t, a, b, cause, x, y (workbench.analysis.tillage_bonds)
+    bond_events_lost: int = 0  # breaks the engine's event buffer had no room for (counted, not kept)
 
 
 # capacities a run grows by itself when a step needs more (each a slot count per pebble, or a buffer)
@@ -164,6 +166,12 @@ class Simulation:
         ev = self.engine.drain_events()
         for t, i, p, v in zip(ev["time"], ev["id"], ev["position"], ev["velocity"]):
             self.sensors.releases.append((float(t), int(i), float(p[0]), float(v[0]), float(v[1])))
+        if self.engine.bonds:
+            from workbench.analysis.tillage_bonds import drain_breaks
+
+            breaks, lost = drain_breaks(self.engine)
+            self.sensors.bond_breaks += breaks
+            self.sensors.bond_events_lost += lost
 
     def _record(self) -> None:
         s = self.sensors
@@ -189,6 +197,11 @@ class Simulation:
                 for sensor in self.design.analysis.sensors:
                     row[f"{sensor.name}.count"] = float(region_count(st["position"], st["alive"], sensor.region,
                                                                      sensor.above))
+            if self.engine.bonds:
+                from kernels.bonds import counts
+                from workbench.analysis.tillage_bonds import broken_total
+
+                row["bonds_broken"] = float(broken_total(counts(self.engine)))
             s.rows.append(row)
         s.last_loads, s.last_time = loads, now
 
@@ -257,7 +270,8 @@ class Simulation:
         s = self.sensors
         state["sensors"] = np.frombuffer(json.dumps({
             "releases": s.releases, "rows": s.rows, "last_loads": s.last_loads, "last_time": s.last_time,
-            "next_inlet": s.next_inlet, "inlet_backlog": s.inlet_backlog}).encode(), dtype=np.uint8)
+            "next_inlet": s.next_inlet, "inlet_backlog": s.inlet_backlog, "bond_breaks": s.bond_breaks,
+            "bond_events_lost": s.bond_events_lost}).encode(), dtype=np.uint8)
         return state
 
     def restore(self, state: dict[str, np.ndarray]) -> None:
@@ -278,7 +292,9 @@ class Simulation:
         raw = json.loads(bytes(np.asarray(state["sensors"], dtype=np.uint8)).decode())
         self.sensors = Sensors(releases=[tuple(r) for r in raw["releases"]], rows=raw["rows"],
                                last_loads=raw["last_loads"], last_time=raw["last_time"],
-                               next_inlet=raw["next_inlet"], inlet_backlog=raw.get("inlet_backlog", []))
+                               next_inlet=raw["next_inlet"], inlet_backlog=raw.get("inlet_backlog", []),
+                               bond_breaks=[tuple(b) for b in raw.get("bond_breaks", [])],
+                               bond_events_lost=raw.get("bond_events_lost", 0))
 
 
 CAPACITY_TEXT = {"neighbors": "contact slots per seed", "wall_neighbors": "wall contact slots per seed",

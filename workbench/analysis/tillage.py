@@ -37,7 +37,9 @@ UNITS = {
     "top_width": "m", "furrow_area": "m^2", "ridge_height": "m", "ridge_crest": "m", "throw_distance": "m",
     "particle_throw": "m", "disturbed_particles": "", "disturbed_fraction": "", "disturbed_solid_area": "m^2",
     "disturbed_area": "m^2", "max_displacement": "m", "threshold": "m", "bonds_made": "", "bonds_broken": "",
-    "broken_bond_fraction": "",
+    "broken_bond_fraction": "", "bond_breaks_kept": "", "bond_events_lost": "", "bond_break_first": "s",
+    "bond_break_x_mean": "m", "bond_break_depth_mean": "m", "bonds_broken_tension": "", "bonds_broken_shear": "",
+    "bonds_broken_separation": "",
 }
 
 
@@ -284,7 +286,10 @@ TILLAGE_TABLE = (
     ("ridge_height", "ridge height", "mm", "{:.1f}"),
     ("throw_distance", "throw distance (centre to crest)", "mm", "{:.1f}"),
     ("disturbed_area", "disturbed soil area", "m^2", "{:.3g}"),
-    ("broken_bond_fraction", "broken bonds", "", "{:.3f}"),
+    ("bonds_broken", "bonds broken", "", "{:.0f}"),
+    ("broken_bond_fraction", "broken bond fraction", "", "{:.3f}"),
+    ("bond_break_depth_mean", "mean depth of the breaks", "mm", "{:.1f}"),
+    ("bond_events_lost", "break positions not kept (buffer full)", "", "{:.0f}"),
 )
 
 __all__ = ["TILLAGE_TABLE", "UNITS", "bond_breakage", "disturbance", "draft_indices", "force_series",

@@ -11,6 +11,9 @@ volume-equivalent diameter (`workbench.analysis.dosing.slice_depth`).
 Soil surface and disturbance, from the bed at t = 0 (the scene) and at the end: the furrow of a transverse
 opener section (``opener_section``), and for every soil part the disturbed particles and their bulk area
 (solid area / the bed's solid area fraction, measured as `workbench.soil_bin` measures it).
+
+Bonds (``run.bonds``): made and broken, by cause, the broken fraction and where they broke
+(`workbench.analysis.tillage_bonds`).
 """
 from __future__ import annotations
 
@@ -34,8 +37,15 @@ def tillage_metrics(sim) -> tuple[dict, list[str]]:
     out: dict = {}
     notes: list[str] = []
     names = [b.name for b in info.part.bodies]
+    if sim.engine.bonds:  # broken bonds over time and where (workbench.analysis.tillage_bonds)
+        from workbench.analysis.tillage_bonds import bond_metrics
+
+        surface = max((p[1] for p in info.part.fill_region), default=None) if info.part.fill_region else None
+        bonded, bond_notes = bond_metrics(sim, surface)
+        out.update(bonded)
+        notes += bond_notes
     if TOOL not in names:
-        return out, [f"no body named {TOOL!r}: no tillage indices"]
+        return out, notes + [f"no body named {TOOL!r}: no tillage indices"]
     tool = info.part.bodies[names.index(TOOL)]
     st = sim.engine.state()
     alive = st["alive"]
