@@ -11,6 +11,11 @@ import os
 os.environ.setdefault("TI_SKIP_VERSION_CHECK", "ON")
 
 _state: dict[str, object] = {}
+# Taichi's offline kernel cache (~/.cache/taichi) drops its least recently used quarter once it passes this
+# size (Taichi's default is 100 MiB). One engine configuration's kernels take a few MiB, so a few designs,
+# steppers and contact laws pass 100 MiB, and every run then recompiles what the last one evicted (minutes
+# of compiling for seconds of stepping); at 1 GiB the kernels of every design in use stay cached.
+OFFLINE_CACHE_BYTES = 1 << 30  # Taichi takes a 32-bit int here
 
 
 def ensure_init(arch: str | None = None, precision: str | None = None, threads: int | None = None,
@@ -39,6 +44,7 @@ def ensure_init(arch: str | None = None, precision: str | None = None, threads: 
     fp = {"f64": ti.f64, "f32": ti.f32}[precision]
     kwargs: dict[str, object] = dict(
         arch=arch_obj, default_fp=fp, offline_cache=True, log_level=ti.WARN, random_seed=0, fast_math=False,
+        offline_cache_max_size_of_files=OFFLINE_CACHE_BYTES,
     )
     if threads is not None and arch == "cpu":
         kwargs["cpu_max_num_threads"] = int(threads)
