@@ -163,7 +163,7 @@ def test_bin_file_of_its_own_design_is_accepted_and_of_another_refused(tmp_path)
     scene, _ = build_scene(own)
     assert scene.n_particles > 100
     for change, words in ((["part.parameters.bin_length=700mm"], "bin x1"),
-                          (["granular.material=clay_loam_dry"], "soil name")):
+                          (["granular.material=clay_loam_dry"], "soil: file 'sandy_loam', design 'clay_loam_dry'")):
         other = load_design(_with_state(state, [], tmp_path), change)
         with pytest.raises(UserError) as error:
             build_scene(other)

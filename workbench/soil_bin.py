@@ -199,8 +199,12 @@ def check_bin_file(design, part, path: Path) -> None:
     problems = [f"bin {key}: file {made.get(key)!r}, design {value!r}" for key, value in asdict(box).items()
                 if not (made.get(key) == value or (isinstance(value, float) and isinstance(made.get(key), float)
                                                    and abs(made[key] - value) <= 1e-9))]
-    problems += [f"soil {key}: file {meta.get('material', {}).get(key)!r}, design {value!r}"
-                 for key, value in soil.items() if meta.get("material", {}).get(key) != value]
+    made_soil = meta.get("material", {})
+    if made_soil.get("name") != soil["name"]:  # another soil: its name says it (not each of its parameters)
+        problems.append(f"soil: file {made_soil.get('name')!r}, design {soil['name']!r}")
+    else:
+        problems += [f"soil {key}: file {made_soil.get(key)!r}, design {value!r}"
+                     for key, value in soil.items() if made_soil.get(key) != value]
     if problems:
         made_box = BinBox(**made).describe() if set(made) == set(asdict(box)) else "?"
         raise UserError(f"this soil bin was settled for another design (a {made_box} bed of "

@@ -98,3 +98,4 @@ design_bond_stretch_beyond_skin.yaml: {command: run, contains: ["run.bonds.tensi
 design_adhesion_ratio_range.yaml: {command: geometry, contains: ["granular.overrides.adhesion_ratio (line 13)", "-0.5"], advice: "must be at least 0"}
 design_bond_pairs_bad.yaml: {command: run, file: bond_pairs_bad.csv, contains: ["run.bonds.pairs_file", "line 2 is '3,three'"], advice: "write two pebble ids a,b"}
 design_tool_deeper_than_bin.yaml: {command: geometry, contains: ["wide_blade", "depth 300 mm", "bin_depth 250 mm"], advice: "reduce depth or increase bin_depth"}
+design_bin_of_another_design.yaml: {command: run, file: design_bin_of_another_design.npz, contains: ["settled for another design", "600 x 120 mm bed of clay_loam_dry", "bin x1: file 0.6, design 0.15", "soil: file 'clay_loam_dry', design 'sandy_loam'"], advice: "Give this design's own bin file"}

@@ -129,9 +129,36 @@ def corpus() -> dict[str, bytes]:
     out = {name: text.encode("ascii") for name, text in files.items()}
     out["dxf_garbage.dxf"] = bytes(rng.randrange(256) for _ in range(4096))
     out["dxf_utf16.dxf"] = box.encode("utf-16")
+    out["design_bin_of_another_design.npz"] = bin_of_another_design()
     out["design_binary.yaml"] = (b"\xff\xfe\x00part:\x9c\x80 generator: box\n"
                                  + bytes(rng.randrange(256) for _ in range(256)))
     return out
+
+
+def bin_of_another_design() -> bytes:
+    """A soil bin state file (npz: disks plus its ``soil_bin`` record) settled for a 600 x 120 mm bed of
+    clay_loam_dry, written with fixed zip dates so the bytes do not change."""
+    import io
+    import json
+    import zipfile
+
+    import numpy as np
+
+    xs = np.arange(0.006, 0.6, 0.012)
+    position = np.array([(x, y) for y in (-0.114, -0.102) for x in xs])
+    n = len(position)
+    record = {"version": 1, "bin": {"x0": 0.0, "x1": 0.6, "floor": -0.12, "surface": 0.0, "wall_material": "steel"},
+              "material": {"name": "clay_loam_dry"}, "bed": {"bulk_density": 2100.0, "particles": n}}
+    arrays = {"position": position, "radius": np.full(n, 0.006), "velocity": np.zeros((n, 2)),
+              "angular_velocity": np.zeros(n), "angle": np.zeros(n), "alive": np.ones(n, bool),
+              "soil_bin": np.frombuffer(json.dumps(record, sort_keys=True).encode(), np.uint8)}
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_STORED) as archive:
+        for key, value in arrays.items():
+            member = io.BytesIO()
+            np.lib.format.write_array(member, np.ascontiguousarray(value), allow_pickle=False)
+            archive.writestr(zipfile.ZipInfo(f"{key}.npy", date_time=(1980, 1, 1, 0, 0, 0)), member.getvalue())
+    return buf.getvalue()
 
 
 def write(folder: Path = HERE) -> list[Path]:
