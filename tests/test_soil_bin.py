@@ -258,3 +258,28 @@ def test_tillage_metrics_draft_from_the_tool_power_and_a_furrow():
     out, _ = tillage_metrics(_fake_run(transverse, [], bed, dug, np.full(len(bed), 0.004), np.ones(len(bed))))
     assert "draft" not in out
     assert out["furrow_depth"] == pytest.approx(0.02, abs=1e-3) and 0.05 < out["top_width"] < 0.08
+
+
+def test_runs_started_together_settle_the_bin_once(tmp_path, monkeypatch):
+    import threading
+    import time
+
+    calls = []
+
+    def slow_settle(design, box, scale):  # a stand-in bed: what matters is who settles it
+        calls.append(scale)
+        time.sleep(0.5)
+        return (np.array([[0.05, -0.05]]), np.array([0.004]),
+                {"bulk_density": 2150.0, "solid_fraction": 0.83, "particles": 1, "friction_scale": scale,
+                 "particle_density": 2600.0})
+
+    monkeypatch.setattr(soil_bin, "_settle", slow_settle)
+    design = load_design(DESIGNS / "wide_blade.yaml", [f"granular.soil_bin.cache={tmp_path}"])
+    part, _ = part_for_design(design)
+    paths = []
+    workers = [threading.Thread(target=lambda: paths.append(soil_bin.prepare_bin(design, part))) for _ in range(3)]
+    for w in workers:
+        w.start()
+    for w in workers:
+        w.join()
+    assert calls == [1.0] and len(paths) == 3 and len(set(paths)) == 1 and paths[0].is_file()

@@ -27,12 +27,15 @@ tolerance, contact law, time step, mass model, gravity, random seed, precision. 
 (position, radius, ...) plus ``soil_bin``, the JSON record of that key's inputs, the settlings tried and
 the bed reached (``bed``: bulk_density, solid_fraction, particles, friction_scale, particle_density);
 given explicitly as ``granular.initial_state`` it must match the design's bin and soil (`check_bin_file`).
+A process looking up or settling a bin holds a lock on ``<file>.lock``, so runs started together (a study's
+workers) settle it once and the others then read it from the cache.
 """
 from __future__ import annotations
 
 import hashlib
 import json
 import math
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -217,12 +220,40 @@ def check_bin_file(design, part, path: Path) -> None:
 # ------------------------------------------------------------------------------------------ settling
 def prepare_bin(design, part) -> Path:
     """The state file of the design's soil bin: from the cache, or settled now (and cached)."""
-    from workbench.files import atomic_npz
-
     box = bin_box(design, part)
     record = bin_record(design, box)
     key = bin_key(record)
     path = cache_folder(design) / f"{design.granular.material}-{key[:16]}.npz"
+    with _settling_lock(path, design):  # runs of a study started together settle the bin once, not each
+        return _cached_or_settled(design, box, record, key, path)
+
+
+@contextmanager
+def _settling_lock(path: Path, design):
+    """An exclusive lock on ``<path>.lock`` while the bin is looked up and settled: a second process asking
+    for the same bin waits, then finds it cached. Where there is no fcntl (Windows) there is no lock."""
+    try:
+        import fcntl
+    except ImportError:
+        yield
+        return
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        handle = open(path.with_suffix(".lock"), "a")
+    except OSError as error:
+        raise UserError(f"cannot write the soil bin cache ({error}); set granular.soil_bin.cache to a folder "
+                        "that can be written", file=str(design.source_path or "")) from None
+    with handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def _cached_or_settled(design, box: BinBox, record: dict, key: str, path: Path) -> Path:
+    from workbench.files import atomic_npz
+
     if path.is_file():
         bed = (bin_metadata(path) or {}).get("bed", {})
         log(f"soil bin: reusing {path} ({box.describe()}, bulk density {bed.get('bulk_density', float('nan')):.1f} "
