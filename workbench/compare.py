@@ -107,6 +107,7 @@ def compare_command(designs: list[Path], vary: list[str], overrides: list[str], 
 
 def _compare(designs: list[Path], vary: list[str], overrides: list[str], out: Path, *, force: bool,
              quiet: bool, command_line: bool) -> Path:
+    from workbench.analysis.tillage_metrics import draft_lines
     from workbench.render.compare import ComparisonVideo
     from workbench.render.movie import index_lines, load_snapshots, make_renderer, release_times_of
     from workbench.run import run_design, run_folder
@@ -137,7 +138,9 @@ def _compare(designs: list[Path], vary: list[str], overrides: list[str], out: Pa
                              resolution=(width, int(width * 9 / 16) // 2 * 2), fixed_view=False)
     labels = [label for label, _ in loaded]
     # panels show the indices of the releases so far (running values); final-only values once a run ends
-    lives = [index_lines(d, p, release_times_of(r.folder)) for (_, d), r, p in zip(loaded, results, parts)]
+    # a soil tool's panel shows its draft instead (workbench.analysis.tillage_metrics.draft_lines)
+    lives = [index_lines(d, p, release_times_of(r.folder)) or draft_lines(d, p, r.folder, r.metrics)
+             for (_, d), r, p in zip(loaded, results, parts)]
     streams = [_snapshots(r, p, load_snapshots, live) for r, p, live in zip(results, parts, lives)]
     flows = [flow_series(d, p, r.folder) for (_, d), r, p in zip(loaded, results, parts)]
     with ComparisonVideo(folder / "compare.mp4", len(loaded), labels=labels, renderer=renderer,
@@ -200,7 +203,8 @@ def _snapshots(result: VariantResult, part, load_snapshots, live):
 COLUMNS = ("qualified_index", "multiple_index", "miss_index", "precision", "n_spacings", "released",
            "mean_torque", "mean_power", "damage_rate", "gbt_qualified_index", "gbt_multiple_index",
            "gbt_miss_index", "n_theoretical", "missed_seeds", "cells_empty", "cells_passed", "stalls",
-           "stall_longest", "stall_intervals")
+           "stall_longest", "stall_intervals", "draft", "draft_sd", "draft_per_m", "specific_draft", "furrow_depth",
+           "top_width")
 
 
 def _table(labels, results) -> str:

@@ -37,7 +37,7 @@ def tillage_metrics(sim) -> tuple[dict, list[str]]:
     out: dict = {}
     notes: list[str] = []
     names = [b.name for b in info.part.bodies]
-    if sim.engine.bonds:  # broken bonds over time and where (workbench.analysis.tillage_bonds)
+    if getattr(sim.engine, "bonds", False):  # broken bonds over time and where (workbench.analysis.tillage_bonds)
         from workbench.analysis.tillage_bonds import bond_metrics
 
         surface = max((p[1] for p in info.part.fill_region), default=None) if info.part.fill_region else None
@@ -102,4 +102,46 @@ def _span(rows: list[dict]) -> float:
     return rows[0]["time"]
 
 
-__all__ = ["LONGITUDINAL", "TILLAGE_GENERATORS", "TRANSVERSE", "tillage_metrics"]
+
+
+def draft_lines(design, part, folder, metrics: dict):
+    """``t -> panel lines`` of a longitudinal tool's draft up to t, from the run folder's timeseries.csv:
+    the draft over the output interval ending at or before t and its mean over the steady window so far
+    (from ``analysis.transient``), both for the tool's working width; None for other parts or a run
+    without a draft (``metrics``: the run's metrics.json, for the slice thickness)."""
+    import csv
+    from pathlib import Path
+
+    thickness = metrics.get("slice_thickness")
+    names = [b.name for b in part.bodies]
+    path = Path(folder) / "timeseries.csv"
+    if design.part.generator not in LONGITUDINAL or not thickness or TOOL not in names or not path.is_file():
+        return None
+    speed = math.hypot(*part.bodies[names.index(TOOL)].motion.velocity)
+    with path.open(newline="", encoding="utf-8") as handle:
+        rows = [(float(r["time"]), float(r[f"{TOOL}.power"])) for r in csv.DictReader(handle)]
+    if not rows or not speed:
+        return None
+    scale = design.part.parameters["working_width"] / (thickness * speed)  # power on the slice -> tool draft
+    times = np.array([t for t, _ in rows])
+    starts = np.concatenate([[times[0] - (times[1] - times[0] if len(times) > 1 else times[0])], times[:-1]])
+    draft = np.array([p for _, p in rows]) * scale
+    transient = design.analysis.transient
+
+    def lines(t: float) -> dict[str, str]:
+        k = int(np.searchsorted(times, t + 1e-12, side="right")) - 1
+        if k < 0:
+            return {"draft": "-"}
+        out = {"draft": f"{draft[k]:.4g} N"}
+        steady = (starts >= transient - 1e-12) & (times <= t + 1e-12)
+        if np.any(steady):
+            span = times[steady] - starts[steady]
+            out["mean draft"] = f"{float(np.sum(draft[steady] * span) / np.sum(span)):.4g} N (from {transient:g} s)"
+        else:
+            out["mean draft"] = f"counted from t = {transient:g} s"
+        return out
+
+    return lines
+
+
+__all__ = ["LONGITUDINAL", "TILLAGE_GENERATORS", "TRANSVERSE", "draft_lines", "tillage_metrics"]
