@@ -224,8 +224,11 @@ def prepare_bin(design, part) -> Path:
     record = bin_record(design, box)
     key = bin_key(record)
     path = cache_folder(design) / f"{design.granular.material}-{key[:16]}.npz"
-    with _settling_lock(path, design):  # runs of a study started together settle the bin once, not each
-        return _cached_or_settled(design, box, record, key, path)
+    if not path.is_file():
+        _check_target(design, record)  # a target no bed reaches is refused before anything is written
+        with _settling_lock(path, design):  # runs of a study started together settle the bin once, not each
+            return _cached_or_settled(design, box, record, key, path)
+    return _cached_or_settled(design, box, record, key, path)
 
 
 @contextmanager
@@ -259,7 +262,6 @@ def _cached_or_settled(design, box: BinBox, record: dict, key: str, path: Path) 
         log(f"soil bin: reusing {path} ({box.describe()}, bulk density {bed.get('bulk_density', float('nan')):.1f} "
             f"kg/m^3, {bed.get('particles', '?')} disks)")
         return path
-    _check_target(design, record)
     log(f"soil bin: settling a {box.describe()} bed of {design.granular.material} (key {key[:16]})")
     bed, trials = _search(design, box, record)
     position, radius, result = bed
