@@ -25,6 +25,7 @@ granular:
   soil_bin: {}
 run:
   duration: 1.0 s
+  dt_fraction: 0.05   # 20 steps per collision time: a soil bed's indices scatter as much under a 5 % change of dt
   contact: {normal: linear, rolling: constant}
 analysis:
   transient: 0.2 s
