@@ -89,3 +89,48 @@ def save_figure(fig, path: Path) -> Path:
     fig.savefig(path)
     plt.close(fig)
     return path
+
+
+def merge_report(results: list[CaseResult], path: Path, *, fast: bool, command: str) -> Path:
+    """Write ``results`` into the report at ``path``, keeping every other case's row and section as it is
+    (a case is matched by its title; a new one is appended). Without a report there, a new one is written.
+    The header names the command that made the whole report and the one that replaced these cases."""
+    path = Path(path)
+    if not path.is_file():
+        return write_report(results, path, fast=fast, command=command)
+    fresh = path.with_suffix(".new.md")
+    write_report(results, fresh, fast=fast, command=command)
+    head, rows, sections = _parts(path.read_text())
+    _, new_rows, new_sections = _parts(fresh.read_text())
+    fresh.unlink()
+    for title, row in new_rows.items():
+        rows[title] = row
+        sections[title] = new_sections[title]
+    names = ", ".join(r.name for r in results)
+    note = f"The {names} case{'s' if len(results) > 1 else ''} below {'were' if len(results) > 1 else 'was'} " \
+           f"last rerun alone by `{command}`."
+    head = [line for line in head if not line.startswith("The ") or "last rerun alone" not in line]
+    lines = head + ([note] if note not in head else []) + ["", "| case | measured | target | result | wall time |",
+                                                          "|---|---|---|---|---|", *rows.values()]
+    for section in sections.values():
+        lines += ["", section]
+    tmp = path.with_suffix(".md.tmp")
+    tmp.write_text("\n".join(lines).rstrip("\n") + "\n")
+    tmp.replace(path)
+    return path
+
+
+def _parts(text: str) -> tuple[list[str], dict[str, str], dict[str, str]]:
+    """A report's header lines (before the table), table rows and sections, both by case title."""
+    body, *sections = text.split("\n## ")
+    lines = body.splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith("| case |"))
+    head = lines[:start]
+    while head and not head[-1].strip():
+        head.pop()
+    rows = {line.split(" | ")[0][2:]: line for line in lines[start + 2:] if line.startswith("| ")}
+    by_title = {}
+    for section in sections:
+        title = section.split("\n", 1)[0].strip()
+        by_title[title] = "## " + section.rstrip("\n")
+    return head, rows, by_title

@@ -26,9 +26,10 @@ POURS, SWEEP_POURS = (3, 11, 19, 27, 35), (3, 11, 19)  # random seeds of the rep
 COUNT = 250
 
 
-def heap_scene(rolling_friction: float | None, count: int, seed: int = 3):
-    """``count`` dormant maize disks above a steel plate; ``rolling_friction`` None keeps the library preset."""
-    maize, steel, pairs = library_pair("maize", "steel")
+def heap_scene(rolling_friction: float | None, count: int, seed: int = 3, material: str = "maize"):
+    """``count`` dormant disks of ``material`` (8 mm +- 10 %) above a steel plate; ``rolling_friction`` None
+    keeps the library preset."""
+    maize, steel, pairs = library_pair(material, "steel")
     if rolling_friction is not None:  # documented override of this case's sweep, not a library change
         pairs = {key: replace(p, rolling_friction=rolling_friction) for key, p in pairs.items()}
     rng = np.random.default_rng(seed)
@@ -67,10 +68,11 @@ def heap_angle(position: np.ndarray, radius: np.ndarray) -> tuple[float, list[tu
     return (float(np.mean(angles)) if angles else float("nan")), flanks
 
 
-def pour(rolling_friction: float | None, count: int, seed: int = 3) -> tuple[float, np.ndarray, np.ndarray]:
+def pour(rolling_friction: float | None, count: int, seed: int = 3,
+         material: str = "maize") -> tuple[float, np.ndarray, np.ndarray]:
     """Pour ``count`` seeds at FEED_RATE onto the plate, let the heap come to rest; (angle, positions, radii)."""
     engine = small_engine("linear", "constant", particles=512)
-    engine.load(heap_scene(rolling_friction, count, seed))
+    engine.load(heap_scene(rolling_friction, count, seed, material))
     rng = np.random.default_rng(seed + 1)
     per_feed = max(1, int(round(1.0 / (FEED_RATE * engine.dt))))
     for i in range(count):
