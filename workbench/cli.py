@@ -195,13 +195,11 @@ def validate(
                                             "runs/validate-<time> folder; --out docs regenerates the committed "
                                             "report)"),
     fast: bool = typer.Option(False, "--fast", help="the quick subset CI runs"),
-    case: Optional[List[str]] = typer.Option(None, "--case", help="run only this case (repeatable); with --out, "
-                                                                  "its rows replace their own in the report there"),
 ) -> None:
     """Run the validation cases: each with its plot, measured figure, target and pass/fail, in one report."""
     from workbench.validate import run_validation
 
-    report = run_validation(out, fast=fast, cases=tuple(case) if case else None, merge=bool(case) and out is not None)
+    report = run_validation(out, fast=fast)
     typer.echo(f"report: {report}")
 
 

@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 from workbench.log import log
-from workbench.validate.report import CaseResult, merge_report, write_report
+from workbench.validate.report import CaseResult, write_report
 
 CASES = ("restitution", "incline", "hopper", "repose", "drum", "meter", "fluted", "tillage")
 FAST_CASES = ("restitution", "incline", "fluted")
@@ -39,16 +39,12 @@ def default_folder(root: Path = Path("runs"), fast: bool = False) -> Path:
 
 
 def run_validation(out: Path | None = None, fast: bool = False, cases: tuple[str, ...] | None = None,
-                   quiet: bool = False, merge: bool = False) -> Path:
+                   quiet: bool = False) -> Path:
     """Run the validation cases and write ``out/validation.md`` (plots in ``out/img``); returns the report path.
 
     ``out=None``: a new run folder from `default_folder` (``docs/`` is written only when given as ``out``).
-    ``merge``: the ``cases`` replace their own rows and sections in the report already in ``out`` and the
-    other cases stay as they are (`workbench validate --case NAME`).
     """
     command = "workbench validate" + (" --fast" if fast else "") + ("" if out is None else f" --out {out}")
-    if merge:
-        command += "".join(f" --case {name}" for name in cases or ())
     out = default_folder(fast=fast) if out is None else Path(out)
     selected = cases or (FAST_CASES if fast else CASES)
     results = []
@@ -57,8 +53,6 @@ def run_validation(out: Path | None = None, fast: bool = False, cases: tuple[str
         result = run_case(name, out, fast)
         log(f"validation: {name}: {result.verdict} ({result.measured}; target {result.target})", quiet=quiet)
         results.append(result)
-    if merge:
-        return merge_report(results, out / "validation.md", fast=fast, command=command)
     return write_report(results, out / "validation.md", fast=fast, command=command)
 
 
