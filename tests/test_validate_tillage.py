@@ -1,5 +1,5 @@
 """Validation case ``tillage`` (workbench.validate.tillage): McKyes's earth-pressure factors against closed
-forms, the blade variants' designs over one cached bin, and (heavy) the fast mode end to end."""
+forms, the blade variants' designs over one cached bin, and (slow) the fast mode end to end."""
 from __future__ import annotations
 
 import math
@@ -52,7 +52,7 @@ def test_the_fine_bin_spans_the_continuum_range():
     assert FINE.depths[0] >= 15 and FINE.depths[-1] >= 40 and FINE.std / FINE.diameter >= 0.1
 
 
-@pytest.mark.heavy
+@pytest.mark.slow  # minutes: a repose pour, a bin settled, five blade runs
 def test_fast_mode_reports_every_figure(tmp_path):
     from workbench.validate import run_case
 
