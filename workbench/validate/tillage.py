@@ -48,6 +48,7 @@ RATIO_RANGE = (0.7, 1.4)
 SPEED = 0.3  # m/s: v^2 / (g d) < 0.1 at every depth (quasi-static)
 DT_FRACTION = 0.05  # of the smallest collision time: 20 steps per contact
 START_GAP = 0.02  # m: the blade's tip starts this far outside the bin's start wall
+RECORD = 0.01  # s between samples of the tool's power (the draft series)
 
 
 @dataclass(frozen=True)
@@ -60,6 +61,7 @@ class Bin:
     depths: tuple[float, ...]  # blade depths / mean diameter
     rakes: tuple[float, ...]  # rake angles at the middle depth, besides 45 deg at every depth
     adhesion: tuple[float, ...] = ()  # adhesion ratios of case (b), at the middle depth
+    length: float | None = None  # m; None: just long enough for every variant (`bin_length`)
 
     def size(self, depth_d: float) -> float:
         return depth_d * self.diameter
@@ -77,6 +79,8 @@ class Bin:
     @property
     def bin_length(self) -> float:
         """Room for every variant's travel and the failure wedge ahead of its tip (about 2.5 depths)."""
+        if self.length is not None:
+            return self.length
         reach = max(entry(self.size(d), rake) - START_GAP + 3.5 * self.size(d) for d, rake in self.variants())
         return round(reach + 0.01, 4)  # the tip's last position + the wedge + 10 mm, to 0.1 mm
 
@@ -89,7 +93,7 @@ def entry(depth: float, rake_deg: float) -> float:
 
 COARSE = Bin("coarse", 0.008, 0.0016, (4.0, 6.0, 8.0), (30.0, 60.0), (0.5, 1.0))
 FINE = Bin("fine", 0.004, 0.0008, (15.0, 25.0, 40.0), (30.0, 60.0), (0.5, 1.0))
-FAST = Bin("coarse", 0.008, 0.0016, (4.0, 8.0), (60.0,), (1.0,))
+FAST = Bin("coarse", 0.008, 0.0016, (4.0, 8.0), (60.0,), (1.0,), length=0.02 + 4.5 * 0.064)
 
 
 # ------------------------------------------------------------------------------------------ theory
@@ -128,7 +132,7 @@ def blade_design(bed: Bin, depth: float, rake_deg: float, normal: str = "linear"
                                 "start_gap": START_GAP},
                  "bodies": {"tool": {"material": TOOL_MATERIAL}}},
         "granular": granular,
-        "run": {"duration": travel / SPEED, "dt_fraction": DT_FRACTION,
+        "run": {"duration": round(travel / SPEED / RECORD) * RECORD, "dt_fraction": DT_FRACTION,
                 "contact": {"normal": normal, "rolling": "constant"}},
         "analysis": {"transient": (start + 0.25 * depth) / SPEED},
         "output": {"video": False},
@@ -138,9 +142,13 @@ def blade_design(bed: Bin, depth: float, rake_deg: float, normal: str = "linear"
 def run_blade(data: dict) -> dict:
     """Draft per metre, gamma of the bed and the run's particles for one design."""
     from workbench.analysis.tillage_metrics import tillage_metrics
-    from workbench.validate.common import run_design
+    from workbench.config import validate_design
+    from workbench.simulation import Simulation
 
-    sim, _ = run_design(copy.deepcopy(data))
+    sim = Simulation(validate_design(copy.deepcopy(data)), quiet=True)
+    steps = int(round(data["run"]["duration"] / RECORD))
+    for k in range(1, steps + 1):  # the tool's power is recorded at every interval: its draft series
+        sim.advance(k * RECORD)
     metrics, _ = tillage_metrics(sim)
     v = data["part"]["parameters"]
     mass = np.asarray(sim.scene.mass, float)
