@@ -50,6 +50,9 @@ def test_every_blade_variant_of_a_bed_shares_its_bin(bed):
 
 def test_the_fine_bin_spans_the_continuum_range():
     assert FINE.depths[0] >= 15 and FINE.depths[-1] >= 40 and FINE.std / FINE.diameter >= 0.1
+    data = blade_design(FINE, FINE.size(25), 45.0, "luding", 0.5, state=None)
+    assert data["granular"]["overrides"] == {"stiffness": 2500.0, "unloading_ratio": 5.0, "adhesion_ratio": 0.5}
+    assert "overrides" not in blade_design(FAST, FAST.size(4), 45.0)["granular"]
 
 
 @pytest.mark.slow  # minutes: a repose pour, a bin settled, five blade runs

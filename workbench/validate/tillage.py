@@ -62,6 +62,7 @@ class Bin:
     rakes: tuple[float, ...]  # rake angles at the middle depth, besides 45 deg at every depth
     adhesion: tuple[float, ...] = ()  # adhesion ratios of case (b), at the middle depth
     length: float | None = None  # m; None: just long enough for every variant (`bin_length`)
+    stiffness: float | None = None  # N/m: a softer soil than the library's, for a longer time step
 
     def size(self, depth_d: float) -> float:
         return depth_d * self.diameter
@@ -92,7 +93,12 @@ def entry(depth: float, rake_deg: float) -> float:
 
 
 COARSE = Bin("coarse", 0.008, 0.0016, (4.0, 6.0, 8.0), (30.0, 60.0), (0.5, 1.0))
-FINE = Bin("fine", 0.004, 0.0008, (15.0, 25.0, 40.0), (30.0, 60.0), (0.5, 1.0))
+# The fine bed holds about 10 000 disks whatever their size (depths of 15-40 diameters need a bin some 190 x 60
+# diameters); its time step is what the full mode's cost turns on: a spread of 10 % (the smallest disk 0.7 of
+# the mean, not 0.4 as at 20 %) and a stiffness of 2500 N/m (overlaps under the bed's weight stay below 0.6 % of
+# a diameter at the floor and near 2 % in the passive zone of the deepest blade: grains that stay nearly rigid)
+# take 4.6 times fewer steps.
+FINE = Bin("fine", 0.004, 0.0004, (15.0, 25.0, 40.0), (30.0, 60.0), (0.5, 1.0), stiffness=2500.0)
 FAST = Bin("coarse", 0.008, 0.0016, (4.0, 8.0), (60.0,), (1.0,), length=0.02 + 4.5 * 0.064)
 
 
@@ -121,8 +127,11 @@ def blade_design(bed: Bin, depth: float, rake_deg: float, normal: str = "linear"
         granular["soil_bin"] = {}
     else:
         granular["initial_state"] = str(state)
+    overrides = {} if bed.stiffness is None else {"stiffness": bed.stiffness}
     if normal == "luding":
-        granular["overrides"] = {"unloading_ratio": 5.0, "adhesion_ratio": adhesion}
+        overrides.update(unloading_ratio=5.0, adhesion_ratio=adhesion)
+    if overrides:
+        granular["overrides"] = overrides
     return {
         "name": f"validate-blade-{bed.name}",
         "part": {"generator": "wide_blade",
