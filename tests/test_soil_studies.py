@@ -64,3 +64,15 @@ def test_draft_lines_follow_the_tool_power_and_average_the_steady_window(tmp_pat
     meter = SimpleNamespace(part=SimpleNamespace(generator="cell_wheel"))
     assert draft_lines(meter, part, tmp_path, {"slice_thickness": thickness}) is None
     assert math.isclose(scale, 6.25)
+
+
+def test_compare_table_has_the_draft_column(tmp_path):
+    from workbench.compare import VariantResult, _pretty, _table
+
+    results = [VariantResult(tmp_path / "a-1", {"draft": 12.345, "draft_per_m": 493.8, "stalls": 0}),
+               VariantResult(tmp_path / "b-2", error="failed")]
+    pretty = _pretty(["rake_angle = 45deg", "rake_angle = 60deg"], results)
+    head, first = pretty.splitlines()[:2]
+    assert "draft N" in head and "12.35" in first
+    csv_head, csv_first = _table(["rake_angle = 45deg", "rake_angle = 60deg"], results).splitlines()[:2]
+    assert "draft,draft_sd,draft_per_m" in csv_head and "12.345" in csv_first and "493.8" in csv_first

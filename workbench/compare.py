@@ -220,7 +220,7 @@ def _table(labels, results) -> str:
 
 def _pretty(labels, results) -> str:
     head = ["variant", "ISO A %", "D %", "M %", "C %", "N", "GB/T A %", "D %", "M %", "N'", "empty cells",
-            "torque N m", "stall", "status"]
+            "torque N m", "draft N", "stall", "status"]
     rows = []
     for label, r in zip(labels, results):
         m = r.metrics
@@ -233,7 +233,8 @@ def _pretty(labels, results) -> str:
                  + (f" ({m['stalls']} stalls)" if m["stalls"] > 1 else "")) if m.get("stalls") else "-"
         rows.append([label, f("qualified_index"), f("multiple_index"), f("miss_index"), f("precision"),
                      f("n_spacings", "{:.0f}"), f("gbt_qualified_index"), f("gbt_multiple_index"),
-                     f("gbt_miss_index"), f("n_theoretical", "{:.0f}"), empty, f("mean_torque", "{:.3g}"), stall,
+                     f("gbt_miss_index"), f("n_theoretical", "{:.0f}"), empty, f("mean_torque", "{:.3g}"),
+                     f("draft", "{:.4g}"), stall,
                      "FAILED" if r.error else "ok"])
     widths = [max(len(str(x)) for x in col) for col in zip(head, *rows)]
     lines = ["  ".join(str(x).ljust(w) for x, w in zip(row, widths)).rstrip() for row in [head, *rows]]
