@@ -76,3 +76,13 @@ def test_compare_table_has_the_draft_column(tmp_path):
     assert "draft N" in head and "12.35" in first
     csv_head, csv_first = _table(["rake_angle = 45deg", "rake_angle = 60deg"], results).splitlines()[:2]
     assert "draft,draft_sd,draft_per_m" in csv_head and "12.345" in csv_first and "493.8" in csv_first
+
+
+def test_a_soil_tool_panel_shows_its_draft_not_a_drive_torque():
+    from workbench.compare import _panel_metrics
+
+    running = {"draft": "2.9 N", "mean draft": "4.4 N (from 0.1 s)", "released": "0"}
+    end = _panel_metrics({"simulated_time": 0.3, "draft": 4.4, "mean_torque": 0.05}, running, 0.3)
+    assert end == {"draft": "2.9 N", "mean draft": "4.4 N (from 0.1 s)"}
+    meter = _panel_metrics({"simulated_time": 0.3, "mean_torque": 0.05}, {"released": "3"}, 0.3)
+    assert meter == {"mean torque": "0.05 N m"}

@@ -89,6 +89,8 @@ def _panel_metrics(metrics: dict, running: dict[str, str], time: float) -> dict[
     if not isinstance(end, (int, float)) or time < end - 1e-9:
         return {**shown, **alert}
     for key, label, fmt in FINAL_METRICS:
+        if key == "mean_torque" and "draft" in metrics:  # a translating soil tool: its draft says it
+            continue
         value = metrics.get(key)
         if isinstance(value, (int, float)) and not (isinstance(value, float) and math.isnan(value)):
             shown[label] = fmt.format(value)
