@@ -28,7 +28,7 @@ def _bursting_block(events: int):
     scene = disk_scene(pos, r, material(friction=0.5), velocities=vel, segments=[(-0.4, -0.4, 0.4, -0.4)],
                        wall_material=wall(), **world())
     scene.bonds = BondSpec(at=0.0, normal_stiffness=2e9, shear_stiffness=1e9, tensile_strength=1e3,
-                           tensile_sd=0.0, shear_strength=1e3, shear_sd=0.0, gap=1e-6, seed=2)
+                           tensile_sd=0.0, shear_strength=1e3, shear_sd=0.0, gap=1e-4, seed=2)
     eng = shared_engine(EngineConfig(normal="linear", bonds=True, serial=True, events=events, **SMALL))
     eng.load(scene, StepOptions(dt_fraction=0.05))
     return eng
