@@ -229,9 +229,9 @@ def _fake_run(design, rows, before, after, radius, mass):
 
     part, _ = part_for_design(design)
     state = {"alive": np.ones(len(radius), bool), "radius": radius, "position": after}
-    return SimpleNamespace(design=design, info=SimpleNamespace(part=part, seed_material=SimpleNamespace(density=2600.0)),
-                           engine=SimpleNamespace(state=lambda: state), scene=SimpleNamespace(position=before, mass=mass),
-                           sensors=SimpleNamespace(rows=rows))
+    info = SimpleNamespace(part=part, seed_material=SimpleNamespace(density=2600.0))
+    return SimpleNamespace(design=design, info=info, engine=SimpleNamespace(state=lambda: state),
+                           scene=SimpleNamespace(position=before, mass=mass), sensors=SimpleNamespace(rows=rows))
 
 
 def test_tillage_metrics_draft_from_the_tool_power_and_a_furrow():
