@@ -99,3 +99,9 @@ design_adhesion_ratio_range.yaml: {command: geometry, contains: ["granular.overr
 design_bond_pairs_bad.yaml: {command: run, file: bond_pairs_bad.csv, contains: ["run.bonds.pairs_file", "line 2 is '3,three'"], advice: "write two pebble ids a,b"}
 design_tool_deeper_than_bin.yaml: {command: geometry, contains: ["wide_blade", "depth 300 mm", "bin_depth 250 mm"], advice: "reduce depth or increase bin_depth"}
 design_bin_of_another_design.yaml: {command: run, file: design_bin_of_another_design.npz, contains: ["settled for another design", "600 x 120 mm bed of clay_loam_dry", "bin x1: file 0.6, design 0.15", "soil: file 'clay_loam_dry', design 'sandy_loam'"], advice: "Give this design's own bin file"}
+design_fluted_too_deep.yaml: {command: geometry, contains: ["flute_depth 14 mm", "deeper than a 50 mm roller allows"], advice: "reduce flute_depth or increase roller_diameter"}
+design_fluted_gap_below_granule.yaml: {command: geometry, contains: ["part.parameters.tongue_gap (line 5)", "largest granule (4.9 mm"], advice: "increase tongue_gap"}
+design_fluted_unknown_profile.yaml: {command: geometry, contains: ["part.parameters.flute_profile (line 5)", "'involute'"], advice: "is not one of semicircular, rectangular, rounded"}
+requirements_unknown_crop.yaml: {command: propose, contains: ["crop (line 2)", "unknown crop 'maze'"], advice: "did you mean 'maize'"}
+requirements_impossible_spacing.yaml: {command: propose, contains: ["no cell_wheel within the limits", "167 seeds/s"], advice: "change limits.drive_speed"}
+optimise_range_outside_generator.yaml: {command: optimise, contains: ["variables.part.parameters.cell_length (line 4)", "2 mm to 100 mm"], advice: "narrow it"}
