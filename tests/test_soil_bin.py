@@ -163,7 +163,7 @@ def test_bin_file_of_its_own_design_is_accepted_and_of_another_refused(tmp_path)
     scene, _ = build_scene(own)
     assert scene.n_particles > 100
     for change, words in ((["part.parameters.bin_length=700mm"], "bin x1"),
-                          (["granular.material=clay_loam_dry"], "soil name")):
+                          (["granular.material=clay_loam_dry"], "soil: file 'sandy_loam', design 'clay_loam_dry'")):
         other = load_design(_with_state(state, [], tmp_path), change)
         with pytest.raises(UserError) as error:
             build_scene(other)
@@ -229,9 +229,9 @@ def _fake_run(design, rows, before, after, radius, mass):
 
     part, _ = part_for_design(design)
     state = {"alive": np.ones(len(radius), bool), "radius": radius, "position": after}
-    return SimpleNamespace(design=design, info=SimpleNamespace(part=part, seed_material=SimpleNamespace(density=2600.0)),
-                           engine=SimpleNamespace(state=lambda: state), scene=SimpleNamespace(position=before, mass=mass),
-                           sensors=SimpleNamespace(rows=rows))
+    info = SimpleNamespace(part=part, seed_material=SimpleNamespace(density=2600.0))
+    return SimpleNamespace(design=design, info=info, engine=SimpleNamespace(state=lambda: state),
+                           scene=SimpleNamespace(position=before, mass=mass), sensors=SimpleNamespace(rows=rows))
 
 
 def test_tillage_metrics_draft_from_the_tool_power_and_a_furrow():
@@ -258,3 +258,28 @@ def test_tillage_metrics_draft_from_the_tool_power_and_a_furrow():
     out, _ = tillage_metrics(_fake_run(transverse, [], bed, dug, np.full(len(bed), 0.004), np.ones(len(bed))))
     assert "draft" not in out
     assert out["furrow_depth"] == pytest.approx(0.02, abs=1e-3) and 0.05 < out["top_width"] < 0.08
+
+
+def test_runs_started_together_settle_the_bin_once(tmp_path, monkeypatch):
+    import threading
+    import time
+
+    calls = []
+
+    def slow_settle(design, box, scale):  # a stand-in bed: what matters is who settles it
+        calls.append(scale)
+        time.sleep(0.5)
+        return (np.array([[0.05, -0.05]]), np.array([0.004]),
+                {"bulk_density": 2150.0, "solid_fraction": 0.83, "particles": 1, "friction_scale": scale,
+                 "particle_density": 2600.0})
+
+    monkeypatch.setattr(soil_bin, "_settle", slow_settle)
+    design = load_design(DESIGNS / "wide_blade.yaml", [f"granular.soil_bin.cache={tmp_path}"])
+    part, _ = part_for_design(design)
+    paths = []
+    workers = [threading.Thread(target=lambda: paths.append(soil_bin.prepare_bin(design, part))) for _ in range(3)]
+    for w in workers:
+        w.start()
+    for w in workers:
+        w.join()
+    assert calls == [1.0] and len(paths) == 3 and len(set(paths)) == 1 and paths[0].is_file()

@@ -89,6 +89,8 @@ def _panel_metrics(metrics: dict, running: dict[str, str], time: float) -> dict[
     if not isinstance(end, (int, float)) or time < end - 1e-9:
         return {**shown, **alert}
     for key, label, fmt in FINAL_METRICS:
+        if key == "mean_torque" and "draft" in metrics:  # a translating soil tool: its draft says it
+            continue
         value = metrics.get(key)
         if isinstance(value, (int, float)) and not (isinstance(value, float) and math.isnan(value)):
             shown[label] = fmt.format(value)
@@ -107,6 +109,7 @@ def compare_command(designs: list[Path], vary: list[str], overrides: list[str], 
 
 def _compare(designs: list[Path], vary: list[str], overrides: list[str], out: Path, *, force: bool,
              quiet: bool, command_line: bool) -> Path:
+    from workbench.analysis.tillage_metrics import draft_lines
     from workbench.render.compare import ComparisonVideo
     from workbench.render.movie import index_lines, load_snapshots, make_renderer, release_times_of
     from workbench.run import run_design, run_folder
@@ -137,7 +140,9 @@ def _compare(designs: list[Path], vary: list[str], overrides: list[str], out: Pa
                              resolution=(width, int(width * 9 / 16) // 2 * 2), fixed_view=False)
     labels = [label for label, _ in loaded]
     # panels show the indices of the releases so far (running values); final-only values once a run ends
-    lives = [index_lines(d, p, release_times_of(r.folder)) for (_, d), r, p in zip(loaded, results, parts)]
+    # a soil tool's panel shows its draft instead (workbench.analysis.tillage_metrics.draft_lines)
+    lives = [index_lines(d, p, release_times_of(r.folder)) or draft_lines(d, p, r.folder, r.metrics)
+             for (_, d), r, p in zip(loaded, results, parts)]
     streams = [_snapshots(r, p, load_snapshots, live) for r, p, live in zip(results, parts, lives)]
     flows = [flow_series(d, p, r.folder) for (_, d), r, p in zip(loaded, results, parts)]
     with ComparisonVideo(folder / "compare.mp4", len(loaded), labels=labels, renderer=renderer,
@@ -200,7 +205,8 @@ def _snapshots(result: VariantResult, part, load_snapshots, live):
 COLUMNS = ("qualified_index", "multiple_index", "miss_index", "precision", "n_spacings", "released",
            "mean_torque", "mean_power", "damage_rate", "gbt_qualified_index", "gbt_multiple_index",
            "gbt_miss_index", "n_theoretical", "missed_seeds", "cells_empty", "cells_passed", "stalls",
-           "stall_longest", "stall_intervals")
+           "stall_longest", "stall_intervals", "draft", "draft_sd", "draft_per_m", "specific_draft", "furrow_depth",
+           "top_width")
 
 
 def _table(labels, results) -> str:
@@ -216,7 +222,7 @@ def _table(labels, results) -> str:
 
 def _pretty(labels, results) -> str:
     head = ["variant", "ISO A %", "D %", "M %", "C %", "N", "GB/T A %", "D %", "M %", "N'", "empty cells",
-            "torque N m", "stall", "status"]
+            "torque N m", "draft N", "stall", "status"]
     rows = []
     for label, r in zip(labels, results):
         m = r.metrics
@@ -229,7 +235,8 @@ def _pretty(labels, results) -> str:
                  + (f" ({m['stalls']} stalls)" if m["stalls"] > 1 else "")) if m.get("stalls") else "-"
         rows.append([label, f("qualified_index"), f("multiple_index"), f("miss_index"), f("precision"),
                      f("n_spacings", "{:.0f}"), f("gbt_qualified_index"), f("gbt_multiple_index"),
-                     f("gbt_miss_index"), f("n_theoretical", "{:.0f}"), empty, f("mean_torque", "{:.3g}"), stall,
+                     f("gbt_miss_index"), f("n_theoretical", "{:.0f}"), empty, f("mean_torque", "{:.3g}"),
+                     f("draft", "{:.4g}"), stall,
                      "FAILED" if r.error else "ok"])
     widths = [max(len(str(x)) for x in col) for col in zip(head, *rows)]
     lines = ["  ".join(str(x).ljust(w) for x, w in zip(row, widths)).rstrip() for row in [head, *rows]]

@@ -14,7 +14,7 @@ from pathlib import Path
 from workbench.log import log
 from workbench.validate.report import CaseResult, merge_report, write_report
 
-CASES = ("restitution", "incline", "hopper", "repose", "drum", "meter", "fluted", "shear", "bonded")
+CASES = ("restitution", "incline", "hopper", "repose", "drum", "meter", "fluted", "shear", "bonded", "tillage")
 FAST_CASES = ("restitution", "incline", "fluted")
 
 
