@@ -15,8 +15,10 @@ def test_a_design_makes_bonds_at_its_time_and_checkpoints_them(tmp_path):
         "granular": {"material": "maize", "shape": "disk", "size": {"diameter": "5 mm"},
                      "overrides": {"unloading_ratio": 3, "adhesion_ratio": 0.5}, "particles": [
                          {"position": [f"{x} mm", f"{y} mm"], "radius": "2.5 mm"} for x, y in
-                         [(-12.5 + 5 * i, 20.0) for i in range(6)] + [(-10 + 5 * i, 20 + 2.5 * 3**0.5) for i in range(5)]]},
-        "run": {"duration": "0.04 s", "gravity": [0, 0], "checkpoint_interval": "0.04 s", "contact": {"normal": "luding"},
+                         [(-12.5 + 5 * i, 20.0) for i in range(6)]
+                         + [(-10 + 5 * i, 20 + 2.5 * 3**0.5) for i in range(5)]]},
+        "run": {"duration": "0.04 s", "gravity": [0, 0], "checkpoint_interval": "0.04 s",
+                "contact": {"normal": "luding"},
                 "bonds": {"at": "0.02 s", "normal_stiffness": "5 GPa/m", "shear_stiffness": "2 GPa/m",
                           "tensile_strength": {"mean": "100 kPa", "sd": "20 kPa"}, "shear_strength": "100 kPa",
                           "gap": "0.05 mm"}},

@@ -109,4 +109,5 @@ def test_cohesive_and_bonded_beds_are_bit_identical_on_threads_and_steppers(tmp_
 def test_cohesive_and_bonded_beds_resume_bit_identically(tmp_path, kind):
     counts = _run(tmp_path, kind, 2, "resume")
     if kind == "bonds":
-        assert int(counts["bonds_made"]) > 100 and int(counts["bonds_broken_tension"]) + int(counts["bonds_broken_shear"]) > 0
+        broken = int(counts["bonds_broken_tension"]) + int(counts["bonds_broken_shear"])
+        assert int(counts["bonds_made"]) > 100 and broken > 0

@@ -7,8 +7,8 @@
 A strength is a pressure (sd 0) or ``{mean, sd}``. ``gap``: pairs this close bond besides the touching ones;
 ``thickness``: of a 2D bond (default: the smaller pebble's diameter); ``seed``: of the strength draws
 (default run.random_seed); ``pairs_file``: a CSV file of pebble id pairs ``a,b``, one a line, to bond
-instead of every close pair (each must touch at ``at``). Whether the bonds' elastic stretch fits the neighbour lists' skin is judged when
-the scene is built (``workbench.scene``), where the pebble sizes are known.
+instead of every close pair (each must touch at ``at``). Whether the bonds' elastic stretch fits the neighbour
+lists' skin is judged when the scene is built (``workbench.scene_bonds``), where the pebble sizes are known.
 """
 from __future__ import annotations
 
