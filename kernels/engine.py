@@ -87,7 +87,7 @@ class Engine(StepperMixin, ForcesMixin, WallSearchMixin, BondMixin):
         self.law_history = self.pair_history[:len(self.laws.history)]  # the laws' part (then the bonds')
         self.bond_step: int | None = None  # the step after which the scene's bonds are made
         self.step_count = 0
-        self.lane_choice = LaneChoice(self.config.lanes)  # how many lanes each launch runs (reset by load)
+        self.lane_choice = LaneChoice(self.config.lanes)  # how many lanes each launch runs (see load)
         self.modes_for = 0  # the lane count the pebbles' gather modes were set for (0: all clear, fit any)
         self.serial_kernel_built = False  # whether a lanes engine has launched the serial kernel (compiled it)
         self.dt = 0.0
@@ -131,7 +131,7 @@ class Engine(StepperMixin, ForcesMixin, WallSearchMixin, BondMixin):
         self.lanes.barrier[BAR_LIMIT] = SPIN_LIMIT
         self.lanes.barrier[BAR_PATIENCE] = LANE_PATIENCE
         self.lanes.barrier[BAR_ALLOWANCE] = max(LANE_ALLOWANCE_MIN, scene.n_pebbles * LANE_ALLOWANCE_PER_PEBBLE)
-        self.lane_choice = LaneChoice(self.config.lanes)
+        self.lane_choice = LaneChoice(self.config.lanes, after=self.lane_choice)  # (the same host)
         self.modes_for = 0
         mass = np.asarray(scene.mass, float)
         inertia = np.asarray(scene.inertia, float)
@@ -281,7 +281,7 @@ class Engine(StepperMixin, ForcesMixin, WallSearchMixin, BondMixin):
 
     def _launch_lanes(self, steps: int) -> int:
         """One launch of the lanes stepper on as many lanes as ``lane_choice`` gives it; returns the steps it
-        ran (fewer than ``steps`` when a lane spun too long at the barriers, see StepperMixin._step_lanes)."""
+        ran (fewer than ``steps`` when a lane spun too long at the barriers, see LanesMixin._step_lanes)."""
         lanes, steps = self.lane_choice.next(steps)
         if lanes > 1 and self.modes_for not in (0, lanes):
             self._set_lane_modes(lanes)  # the lists were built for another lane count (see _set_lane_modes)

@@ -49,13 +49,16 @@ class LanesMixin:
         """The gather modes (``pmode``) of the current lists for ``lanes`` lanes, as a rebuild on that many
         lanes sets them: the lanes stepper may run on fewer lanes for a while (Engine.step), and a pebble
         summed in the pair phase on one lane may have an owner in another lane's share on two. Any modes
-        suit one lane, and the sums are all clear between steps, so this changes no result."""
+        suit one lane, and the sums are all clear between steps, so this changes no result. One serial loop:
+        a parallel one waits for a second pool thread, which a busy host may not run for a scheduler slice."""
         p = self.pebble.n_pebbles[None]
+        ti.loop_config(serialize=True)
         for q in range(p):
             lane = ((q + 1) * lanes - 1) // p  # the lane whose _span holds q
             lo = lane * p // lanes
             self.contacts.pmode[q] = 0
-            if self.contacts.rcount[q] == 0 or ti.raw_div(self.contacts.rlist[q, 0], self.contacts.nlist.shape[2]) >= lo:
+            first = ti.raw_div(self.contacts.rlist[q, 0], self.contacts.nlist.shape[2])
+            if self.contacts.rcount[q] == 0 or first >= lo:
                 self.contacts.pmode[q] = 1
 
     @ti.func
@@ -71,7 +74,8 @@ class LanesMixin:
         stop = STOP_NONE - ti.atomic_add(self.lanes.barrier[BAR_STOP], 0)
         go = step < stop
         if go and lanes > 1:
-            allowed = ti.cast(self.lanes.barrier[BAR_PATIENCE], ti.i64) + ti.cast(self.lanes.barrier[BAR_ALLOWANCE], ti.i64) * k
+            words = ti.static(self.lanes.barrier)
+            allowed = ti.cast(words[BAR_PATIENCE], ti.i64) + ti.cast(words[BAR_ALLOWANCE], ti.i64) * k
             if ti.cast(self.lanes.barrier[self._spun_word(lane)], ti.i64) > allowed:
                 ti.atomic_max(self.lanes.barrier[BAR_STOP], STOP_NONE - (step + 1))
         return go
@@ -90,7 +94,8 @@ class LanesMixin:
             ti.atomic_add(self.lanes.barrier[BAR_GEN], 1)
         else:
             spins = 0
-            while ti.atomic_add(self.lanes.barrier[BAR_GEN], 0) == g and ti.atomic_add(self.lanes.barrier[BAR_ABORT], 0) == 0:
+            words = ti.static(self.lanes.barrier)
+            while ti.atomic_add(words[BAR_GEN], 0) == g and ti.atomic_add(words[BAR_ABORT], 0) == 0:
                 spins += 1
                 if spins > self.lanes.barrier[BAR_LIMIT]:
                     ti.atomic_max(self.lanes.barrier[BAR_ABORT], 1)

@@ -1,10 +1,11 @@
 """The lanes stepper's choice of lane count (kernels/lane_choice.py) on a fake clock: launches bounded in time,
-fresh probes of the other lane count, windowed step times, holds that grow while a choice is confirmed."""
+fresh probes of the other lane count, windowed step times, holds that grow while a choice is confirmed and
+with what stops and lost probes cost, and a choice that goes on across loads."""
 from __future__ import annotations
 
 import pytest
 
-from kernels.lane_choice import HOLD_MAX, HOLD_MIN, LAUNCH, MARGIN, PROBE, WINDOW, LaneChoice
+from kernels.lane_choice import HOLD_MAX, HOLD_MIN, LAUNCH, MARGIN, PROBE, PROBE_SHARE, WINDOW, LaneChoice
 
 
 class Host:
@@ -14,16 +15,27 @@ class Host:
     def __init__(self, lanes: int, per: dict[int, float]):
         self.now = 0.0
         self.per = dict(per)
-        self.choice = LaneChoice(lanes, clock=lambda: self.now)
+        self.choice = LaneChoice(lanes, clock=self.clock)
         self.ran: list[tuple[int, int]] = []
+        self.probe_lost = 0.0  # what the probes took beyond the time of the faster lane count
+
+    def clock(self) -> float:
+        return self.now
+
+    def load(self) -> None:
+        """A scene loaded into the engine: a new choice that goes on from the one before."""
+        self.choice = LaneChoice(self.choice.most, clock=self.clock, after=self.choice)
 
     def launch(self, steps: int, stop_after: int | None = None) -> tuple[int, int]:
         lanes, steps = self.choice.next(steps)
+        probe = self.choice.probing is not None
         done = steps if stop_after is None or lanes == 1 else min(steps, stop_after)
         seconds = done * self.per[lanes]
         self.now += seconds
         self.choice.record(lanes, done, seconds, stopped=done < steps)
         self.ran.append((lanes, done))
+        if probe:
+            self.probe_lost += done * (self.per[lanes] - min(self.per.values()))
         return lanes, done
 
     def run(self, seconds: float, **kw) -> dict[int, float]:
@@ -163,3 +175,67 @@ def test_one_lane_of_a_lanes_engine_runs_the_serial_kernel_bit_for_bit():
     assert two.step_count == 600 and ("_step_many", 1) in kernels
     assert all(lanes > 1 for name, lanes in kernels if name == "_step_lanes")
     assert state_hash(two) == state_hash(one)
+
+
+def test_a_stop_or_a_lost_probe_holds_long_enough_that_such_losses_cost_PROBE_SHARE_of_the_time():
+    # a loaded host: two lanes stop after two steps, each of which waits scheduler slices for the other lane
+    host = Host(2, {1: 2e-3, 2: 50e-3})
+    host.launch(10, stop_after=2)  # the first launch: on both lanes, and stopped
+    host.run(10.0, stop_after=2)
+    lost = 2 * (50e-3 - 2e-3)  # by each probe of two lanes
+    assert host.choice.lanes == 1 and host.choice.hold >= lost / PROBE_SHARE - 1e-9
+    assert host.probe_lost <= 1.5 * PROBE_SHARE * 10.0  # (doubling from HOLD_MIN alone: 5 probes, 5 %)
+
+
+def test_one_lane_runs_until_the_next_probe_in_one_launch():
+    host = Host(2, {1: 1e-3, 2: 1.3e-3})  # busy: two lanes are slower than one (and never stop)
+    host.launch(10)
+    host.run(30.0)
+    one = [steps for lanes, steps in host.ran if lanes == 1]
+    assert host.choice.lanes == 1 and sum(one) * 1e-3 > 0.9 * 30.0
+    assert len(one) <= host.choice.probes + 3  # a launch a hold (LAUNCH-long ones: over a hundred)
+
+
+def test_a_load_goes_on_from_the_choice_before_it():
+    host = Host(2, {1: 2e-3, 2: 50e-3})
+    host.launch(10, stop_after=2)
+    host.run(20.0, stop_after=2)
+    lanes, hold, since = host.choice.lanes, host.choice.hold, host.choice.since
+    assert lanes == 1 and hold > 1.0
+    host.load()
+    assert host.launch(1000, stop_after=2) == (2, 2)  # the first launch after a load: on all lanes, stopped
+    assert (host.choice.lanes, host.choice.hold, host.choice.since) == (lanes, hold, since)
+    probes = host.choice.probes
+    for _ in range(20):  # short runs of 500 steps (a second), one scene each: probes as rare as in one run
+        host.load()
+        left = 500
+        while left:
+            left -= host.launch(left, stop_after=2)[1]
+        probes += host.choice.probes
+    assert probes <= 3  # (a fresh hold at each load: a probe of two lanes in each run)
+    host.per[2] = 1e-3  # the host is free again: the first launch after a load does not stop
+    host.load()
+    host.launch(1000)
+    assert host.choice.lanes == 2 and host.choice.hold == HOLD_MIN
+
+
+def test_a_probe_that_compiled_compares_nothing_and_the_next_launch_probes_again():
+    host = Host(2, {1: 1e-3, 2: 0.6e-3})
+    host.launch(10)
+    host.launch(100)
+    host.now += HOLD_MIN
+    lanes, steps = host.choice.next(1000)
+    assert lanes == 1 and host.choice.probing == 1
+    host.now += 10.0  # the probe's launch compiled the serial kernel
+    host.choice.record(lanes, steps, 10.0, stopped=False, timed=False)
+    assert host.choice.lanes == 2 and host.choice.next(1000)[0] == 1 and host.choice.probing == 1
+
+
+def test_a_load_keeps_the_hold_of_all_lanes_confirmed_before_it():
+    host = Host(2, {1: 1e-3, 2: 0.6e-3})  # an idle host: two lanes clearly faster
+    host.launch(10)
+    host.run(60.0)
+    hold, since = host.choice.hold, host.choice.since
+    assert host.choice.lanes == 2 and hold == HOLD_MAX
+    host.load()
+    assert host.launch(1000)[0] == 2 and (host.choice.lanes, host.choice.hold, host.choice.since) == (2, hold, since)

@@ -14,7 +14,7 @@ import pytest
 from engine_helpers import hex_gas, material, wall
 from kernels import EngineConfig, disk_scene
 from kernels.fields import BAR_PATIENCE
-from kernels.lane_choice import HOLD_MIN, LaneChoice
+from kernels.lane_choice import HOLD_MIN, PROBE_SHARE, LaneChoice
 from kernels.runtime import thread_count
 
 pytestmark = pytest.mark.skipif(thread_count() < 2, reason="needs two CPU threads")
@@ -154,13 +154,14 @@ def test_lane_choice_holds_fewer_lanes_after_a_stop_then_tries_again():
     choice = LaneChoice(2, clock=lambda: now[0])
     assert choice.next(1000) == (2, 1000)
     choice.record(2, 10, 0.01, stopped=True)  # stopped after 10 steps
-    assert choice.next(990) == (1, 990)
-    choice.record(1, 990, 0.99, stopped=False)  # 1 ms a step on one lane
+    assert choice.next(990) == (1, 250)  # until the probe is due, at the rate of the lanes' steps
+    choice.record(1, 250, 0.25, stopped=False)  # 1 ms a step on one lane
     now[0] += HOLD_MIN
     assert choice.next(5000) == (2, 50)  # the trial: 50 ms at one lane's rate
     choice.record(2, 50, 0.1, stopped=False)  # 2 ms a step: slower than one lane, so another (longer) hold
     assert choice.next(100) == (1, 100) and choice.stops == 2
-    now[0] += 2 * HOLD_MIN
+    assert choice.hold == pytest.approx(max(2 * HOLD_MIN, 0.05 / PROBE_SHARE))  # at least 50 ms lost / share
+    now[0] += choice.hold
     lanes, steps = choice.next(100)
     choice.record(lanes, steps, 0.5e-3 * steps, stopped=False)  # faster than one lane: two lanes again
     assert lanes == 2 and choice.next(100) == (2, 100)
