@@ -15,7 +15,7 @@ lane count gives the same results bit for bit, so the choice changes the speed o
 - The step time of each lane count is the mean over its launches of the last WINDOW seconds. The first launch
   after construction or a load, and any the engine says compiled a kernel, are not timed (they stand in only
   while no timed launch of that lane count exists); a probe waits for a timed launch of the current choice.
-  A lane count not run yet sizes its launch by the slowest step time of another (then it has one).
+  A launch on a lane count without a step time yet is sized at the slowest step time of the others.
 - After ``hold`` seconds on one lane count, one launch of PROBE seconds runs the other one (half or twice the
   lanes): fewer lanes are timed while more run, so the comparison is as fresh as the hold, and more lanes are
   tried again while fewer run. The lanes are kept, or taken, only when they are MARGIN faster per step than
@@ -71,7 +71,7 @@ class LaneChoice:
         if self.most == 1:
             return 1, steps
         per = self._time(self.lanes)
-        if per is None:  # not run yet on this lane count: sized as if at the slowest rate seen on another
+        if per is None:  # no step time of this lane count yet: the slowest of the others
             per = max((t for t in map(self._time, {*self.launches, *self.untimed}) if t is not None), default=None)
         wait = self.since + self.hold - self.clock()
         if not self.first and wait <= 0.0 and self.step_time(self.lanes) is not None:
