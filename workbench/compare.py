@@ -19,7 +19,8 @@ from workbench.errors import SimulationError, UserError
 from workbench.files import atomic_text
 from workbench.log import log
 
-FINAL_METRICS = (("mean_torque", "mean torque", "{:.3g} N m"),)  # shown once the run's last frame is reached
+FINAL_METRICS = (("discharge_per_rev", "discharge", "{:.3g} g/rev"), ("flow_cv", "flow CV", "{:.1f} %"),
+                 ("mean_torque", "mean torque", "{:.3g} N m"))  # shown once the run's last frame is reached
 
 
 def parse_vary(items: list[str]) -> list[tuple[str, list[str]]]:
@@ -206,7 +207,7 @@ COLUMNS = ("qualified_index", "multiple_index", "miss_index", "precision", "n_sp
            "mean_torque", "mean_power", "damage_rate", "gbt_qualified_index", "gbt_multiple_index",
            "gbt_miss_index", "n_theoretical", "missed_seeds", "cells_empty", "cells_passed", "stalls",
            "stall_longest", "stall_intervals", "draft", "draft_sd", "draft_per_m", "specific_draft", "furrow_depth",
-           "top_width")
+           "top_width", "discharge_per_rev", "discharge_per_rev_per_m", "mean_flow_rate", "flow_cv", "pulsation_cv")
 
 
 def _table(labels, results) -> str:
@@ -220,9 +221,26 @@ def _table(labels, results) -> str:
     return buf.getvalue()
 
 
+SEED_COLUMNS = (("ISO A %", "qualified_index", "{:.1f}"), ("D %", "multiple_index", "{:.1f}"),
+                ("M %", "miss_index", "{:.1f}"), ("C %", "precision", "{:.1f}"), ("N", "n_spacings", "{:.0f}"),
+                ("GB/T A %", "gbt_qualified_index", "{:.1f}"), ("D %", "gbt_multiple_index", "{:.1f}"),
+                ("M %", "gbt_miss_index", "{:.1f}"), ("N'", "n_theoretical", "{:.0f}"))
+DOSING_COLUMNS = (("g/rev", "discharge_per_rev", "{:.3g}"), ("flow CV %", "flow_cv", "{:.1f}"),
+                  ("pulsation CV %", "pulsation_cv", "{:.1f}"))
+
+
 def _pretty(labels, results) -> str:
-    head = ["variant", "ISO A %", "D %", "M %", "C %", "N", "GB/T A %", "D %", "M %", "N'", "empty cells",
-            "torque N m", "draft N", "stall", "status"]
+    """The printed table: the seed-spacing columns when a variant has seed indices, the dosing columns when
+    one is a fertiliser meter, the draft when one is a soil tool; torque, stalls and status always."""
+    def has(key):
+        return any(isinstance(r.metrics.get(key), (int, float)) for r in results)
+
+    seeds, dosing, draft = has("qualified_index") or has("cells_passed"), has("discharge_per_rev"), has("draft")
+    if not (seeds or dosing or draft):
+        seeds = True  # (every variant failed: the seed meter's columns, empty)
+    picked = (SEED_COLUMNS if seeds else ()) + (DOSING_COLUMNS if dosing else ())
+    head = ["variant", *[h for h, _, _ in picked], *(["empty cells"] if seeds else []), "torque N m",
+            *(["draft N"] if draft else []), "stall", "status"]
     rows = []
     for label, r in zip(labels, results):
         m = r.metrics
@@ -233,14 +251,13 @@ def _pretty(labels, results) -> str:
         empty = f"{f('cells_empty', '{:.0f}')} of {f('cells_passed', '{:.0f}')}" if "cells_empty" in m else "-"
         stall = (f"STALLED {m['stall_longest']:.2f} s at {m['stall_longest_start']:.2f} s"
                  + (f" ({m['stalls']} stalls)" if m["stalls"] > 1 else "")) if m.get("stalls") else "-"
-        rows.append([label, f("qualified_index"), f("multiple_index"), f("miss_index"), f("precision"),
-                     f("n_spacings", "{:.0f}"), f("gbt_qualified_index"), f("gbt_multiple_index"),
-                     f("gbt_miss_index"), f("n_theoretical", "{:.0f}"), empty, f("mean_torque", "{:.3g}"),
-                     f("draft", "{:.4g}"), stall,
+        rows.append([label, *[f(key, fmt) for _, key, fmt in picked], *([empty] if seeds else []),
+                     f("mean_torque", "{:.3g}"), *([f("draft", "{:.4g}")] if draft else []), stall,
                      "FAILED" if r.error else "ok"])
     widths = [max(len(str(x)) for x in col) for col in zip(head, *rows)]
     lines = ["  ".join(str(x).ljust(w) for x, w in zip(row, widths)).rstrip() for row in [head, *rows]]
-    lines.append("ISO A/D/M: ISO 7256-1 shares of the N measured spacings; GB/T A/D/M: GB/T 6973, against the "
-                 "N' theoretical spacings (a gap of k X_ref holds k-1 missed seeds)")
+    if seeds:
+        lines.append("ISO A/D/M: ISO 7256-1 shares of the N measured spacings; GB/T A/D/M: GB/T 6973, against the "
+                     "N' theoretical spacings (a gap of k X_ref holds k-1 missed seeds)")
     lines += [f"FAILED {label}: {r.error}" for label, r in zip(labels, results) if r.error]
     return "\n".join(lines)

@@ -22,10 +22,10 @@ def meter_speed_rpm(part) -> float | None:
 
 def running_indices(design, part, release_times) -> RunningIndices | None:
     """`RunningIndices` of a run of ``design`` (its X_ref, forward speed, transient), or None when the part
-    has no meter, no release line or a wheel that does not turn."""
+    has no seed meter (none, a fertiliser meter), no release line or a wheel that does not turn."""
     rpm = meter_speed_rpm(part)
-    if not rpm or part.release_line is None:
-        return None
+    if not rpm or part.release_line is None or design.part.generator in DOSING_GENERATORS:
+        return None  # (a fertiliser meter's granules are dosed by mass, not spaced: see dosing_lines)
     a = design.analysis
     x_ref = theoretical_spacing(a.forward_speed, rpm, part.meter.cell_count)
     return RunningIndices(release_times, a.forward_speed, x_ref, a.transient, part.meter)
@@ -174,3 +174,24 @@ def format_table(metrics: dict, title: str = "") -> str:
         more = f"; and {len(intervals) - 3} more" if len(intervals) > 3 else ""
         lines.append(f"  STALLED ({metrics['stalls']}): no release for {'; '.join(intervals[:3])}{more}")
     return "\n".join(lines)
+
+
+def dosing_lines(design, part, release_times):
+    """``t -> panel lines`` of a fertiliser meter's discharge up to t: granules discharged, and granules per
+    revolution since ``analysis.transient``; None for other parts. ``release_times`` may grow while a run
+    is drawn (it is read at every call)."""
+    rpm = meter_speed_rpm(part)
+    if design.part.generator not in DOSING_GENERATORS or not rpm:
+        return None
+    transient = design.analysis.transient
+
+    def lines(t: float) -> dict[str, str]:
+        times = np.sort(np.asarray(release_times, float))
+        out = {"discharged": f"{int(np.searchsorted(times, t, side='right'))} granules"}
+        revolutions = (t - transient) * abs(rpm) / 60.0
+        if revolutions > 0:
+            steady = np.searchsorted(times, t, side="right") - np.searchsorted(times, transient, side="left")
+            out["per revolution"] = f"{steady / revolutions:.1f} granules/rev"
+        return out
+
+    return lines

@@ -48,14 +48,14 @@ def load_snapshots(folder: Path, bodies, sensors=None,
 
 
 def index_lines(design, part, release_times, speed: bool = True) -> Callable[[float], dict[str, str]] | None:
-    """``t -> overlay lines`` of the metering indices of the releases up to t (None for a part without a
-    meter); ``speed``: include the meter's nominal speed."""
-    from workbench.analysis.summary import meter_speed_rpm, running_indices
+    """``t -> overlay lines`` of the metering indices of the releases up to t (a fertiliser meter: its
+    discharge so far; None for a part without a meter); ``speed``: include the meter's nominal speed."""
+    from workbench.analysis.summary import dosing_lines, meter_speed_rpm, running_indices
     from workbench.render.overlay import index_overlay
 
     running = running_indices(design, part, release_times)
     if running is None:
-        return None
+        return dosing_lines(design, part, release_times)  # a fertiliser meter's discharge, or None
     rpm = meter_speed_rpm(part) if speed else None
     return lambda t: index_overlay(running.at(t), rpm, running.transient)
 
