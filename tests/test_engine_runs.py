@@ -64,6 +64,16 @@ def _summed_in_lane_is_sound(eng, lanes: int) -> int:
     return int(mode.sum())
 
 
+class _TwoLanes:
+    """A lane choice that runs every launch on two lanes (kernels.lane_choice.LaneChoice's interface)."""
+
+    def next(self, steps: int) -> tuple[int, int]:
+        return 2, steps
+
+    def record(self, lanes: int, steps: int, seconds: float, stopped: bool, timed: bool = True) -> None:
+        assert lanes == 2 and not stopped
+
+
 @pytest.mark.heavy
 @pytest.mark.skipif(thread_count() < 2, reason="needs two CPU threads")
 def test_rewinding_to_a_checkpoint_on_two_lanes_is_bit_identical():
@@ -80,8 +90,10 @@ def test_rewinding_to_a_checkpoint_on_two_lanes_is_bit_identical():
                        **world(gravity=(0.0, -9.81)))
     eng = engine("linear", "spring", lanes=2)
     eng.load(scene)
-    # two lanes throughout, however busy the host (the modes checked are theirs)
+    # two lanes throughout, however busy the host and however the lane choice would time them (the modes
+    # checked are those of two lanes; a launch on one lane leaves modes that fit one lane only)
     eng.lanes.barrier[BAR_PATIENCE] = 2**31 - 1
+    eng.lane_choice = _TwoLanes()
     eng.step(300)
     saved = eng.save_state()
     eng.step(600)
